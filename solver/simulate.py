@@ -133,10 +133,27 @@ class BlockDesign:
     """Place the block in EPSG:2180 around this (easting, northing) instead of a local frame."""
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        blunders = tuple(_as_blunder(b) for b in self.blunders)
+        object.__setattr__(self, "blunders", blunders)
+
     @property
     def flying_height(self) -> float:
         """Flying height above the mean terrain [m]: photo scale x principal distance."""
         return self.photo_scale * self.camera.principal_distance / 1000.0
+
+
+def _as_blunder(spec: Blunder | tuple[object, ...]) -> Blunder:
+    """A :class:`Blunder` from itself or from ``(group, index, size)`` /
+    ``(group, "random", count, size)``."""
+    if isinstance(spec, Blunder):
+        return spec
+    if len(spec) == 3 and isinstance(spec[1], int):
+        return Blunder(spec[0], index=spec[1], size=float(spec[2]))  # type: ignore[arg-type]
+    if len(spec) == 4 and spec[1] == "random":
+        count, size = spec[2], spec[3]
+        return Blunder(spec[0], count=int(count), size=float(size))  # type: ignore[arg-type,call-overload]
+    raise ValueError(f"blunder {spec!r}: (group, index, size) or (group, 'random', count, size)")
 
 
 _TABLE1: dict[int, dict[str, float]] = {
