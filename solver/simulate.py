@@ -127,7 +127,8 @@ class BlockDesign:
     approx_angle_noise_deg: float = 0.3
     approx_points: Literal["noisy", "nan"] = "noisy"
     approx_point_noise: float = 2.0
-    blunders: tuple[Blunder, ...] = ()
+    blunders: tuple[Blunder | tuple[object, ...], ...] = ()
+    """:class:`Blunder` or ``(group, index, size)`` / ``(group, "random", count, size)``."""
     profile_breaks: tuple[ProfileBreak, ...] = ()
     epsg_centre: tuple[float, float] | None = None
     """Place the block in EPSG:2180 around this (easting, northing) instead of a local frame."""
@@ -252,7 +253,7 @@ def _parse_blunders(d: BlockDesign, n_rows: dict[str, int], rng: np.random.Gener
                     ) -> list[tuple[str, int, int, float]]:
     """(group, row, component, signed size in sigmas) of every blunder of the design."""
     out: list[tuple[str, int, int, float]] = []
-    for b in d.blunders:
+    for b in map(_as_blunder, d.blunders):
         n = n_rows.get(b.group, 0)
         comps = 2 if b.group == "image" else 3
         if n == 0:
