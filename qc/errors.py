@@ -1,0 +1,38 @@
+"""The exceptions atqc raises on purpose: one root, one subclass per domain."""
+
+from __future__ import annotations
+
+
+class AtqcError(Exception):
+    """Root of every error atqc reports to a user (the CLI prints them without a traceback)."""
+
+
+class ClusterError(AtqcError):
+    """The private PostgreSQL cluster cannot be created, started or reached."""
+
+
+class DatabaseError(AtqcError):
+    """A database operation failed; the message says which and why."""
+
+
+class FormatError(AtqcError):
+    """A delivered file does not follow its format: names the file and line."""
+
+    def __init__(self, file: str, line: int | None, message: str) -> None:
+        self.file = file
+        self.line = line
+        self.message = message
+        where = f"{file}:{line}" if line is not None else file
+        super().__init__(f"{where}: {message}")
+
+
+class DuplicateBlockError(AtqcError):
+    """The block (same source, or same name) is already archived."""
+
+
+class NotFoundError(AtqcError):
+    """A named block, run or object does not exist."""
+
+
+class ImmutableError(AtqcError):
+    """An attempt to change archived data; a correction is a new block version."""

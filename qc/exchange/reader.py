@@ -1,0 +1,266 @@
+"""Read a block in the exchange format (a folder or a .zip) into a :class:`BlockFile`.
+
+Every check names the file and line; nothing is half-read: the result is complete or an
+:class:`~qc.errors.FormatError` is raised.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from qc.errors import FormatError
+from qc.exchange.metadata import TOML, read_metadata
+from qc.exchange.model import (
+    BlockFile,
+    BlockMeta,
+    CameraSpec,
+    ControlRow,
+    GnssRow,
+    GroupSpec,
+    ImageRow,
+    ImuRow,
+    PhotoRow,
+    PointRow,
+)
+from qc.exchange.tables import Column, number, positive, rows, text
+
+
+def load_source(path: Path) -> dict[str, bytes]:
+    """The files of a block folder or .zip, by name (relative to the folder holding block.toml)."""
+    if path.is_dir():
+        return {p.name: p.read_bytes() for p in path.iterdir() if p.is_file()}
+    if path.is_file() and zipfile.is_zipfile(path):
+        with zipfile.ZipFile(path) as zf:
+            names = [n for n in zf.namelist() if not n.endswith("/")]
+            tomls = [n for n in names if Path(n).name == TOML]
+            if len(tomls) != 1:
+                raise FormatError(str(path), None, f"the zip must hold exactly one {TOML}")
+            prefix = tomls[0][: -len(TOML)]
+            return {n[len(prefix):]: zf.read(n) for n in names
+                    if n.startswith(prefix) and "/" not in n[len(prefix):]}
+    raise FormatError(str(path), None, "not a block folder or .zip file")
+
+
+def source_hash(files: dict[str, bytes], names: list[str]) -> str:
+    """SHA-256 over the block's own files (names and contents), in name order."""
+    h = hashlib.sha256()
+    for name in sorted(names):
+        h.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return h.hexdigest()
+
+
+def read_block(path: Path) -> BlockFile:
+    """Read and check the block at ``path`` (folder or .zip)."""
+    files = load_source(Path(path))
+    if TOML not in files:
+        raise FormatError(str(path), None, f"no {TOML} in the block")
+    try:
+        toml_text = files[TOML].decode("utf-8")
+    except UnicodeDecodeError:
+        raise FormatError(TOML, None, "not UTF-8 text") from None
+    meta, cameras, groups, profiles, report = read_metadata(toml_text)
+    for role in ("photos", "image_points"):
+        if meta.files[role] not in files:
+            raise FormatError(meta.files[role], None, "required file is missing")
+    present = [TOML] + [f for f in meta.files.values() if f in files]
+    ctx = _Context(meta, cameras, groups, {p.name for p in profiles})
+    photos = ctx.photos(files[meta.files["photos"]])
+    points = ctx.points(files.get(meta.files["points"]))
+    control = ctx.control(files.get(meta.files["control"]))
+    image = ctx.image_points(files[meta.files["image_points"]])
+    gnss = ctx.gnss(files.get(meta.files["gnss"]))
+    imu = ctx.imu(files.get(meta.files["imu"]))
+    if report:
+        for g in report.groups:
+            if g.group not in ctx.groups:
+                raise FormatError(TOML, None, f"contractor_report: unknown group {g.group!r}")
+            if any(r is not None and not 0 <= r <= 1 for r in g.redundancy):
+                raise FormatError(TOML, None, f"contractor_report: group {g.group!r}: "
+                                  "redundancy must be between 0 and 1")
+    return BlockFile(meta, cameras, groups, profiles, photos, points, image, control, gnss, imu,
+                     report, source_hash(files, present))
+
+
+class _Context:
+    """What the CSV files are checked against, built up file by file."""
+
+    def __init__(self, meta: BlockMeta, cameras: tuple[CameraSpec, ...],
+                 groups: tuple[GroupSpec, ...], profiles: set[str]) -> None:
+        self.meta = meta
+        self.cameras = {c.name: c for c in cameras}
+        self.groups = {g.name: g for g in groups}
+        self.profiles = profiles
+        self.photo_camera: dict[str, CameraSpec] = {}
+        self.control_points: set[str] = set()
+
+    def group(self, file: str, line: int, kind: str, name: str | None) -> str:
+        if name is None:
+            of_kind = [g for g in self.groups.values() if g.kind == kind]
+            if len(of_kind) != 1:
+                why = "none is declared" if not of_kind else "several are declared"
+                raise FormatError(file, line, f"needs a {kind} group: {why} in {TOML}"
+                                  + (" (give a 'group' column)" if of_kind else ""))
+            return of_kind[0].name
+        g = self.groups.get(name)
+        if g is None or g.kind != kind:
+            raise FormatError(file, line, f"unknown {kind} group {name!r}")
+        return name
+
+    def photo(self, file: str, line: int, name: str) -> CameraSpec:
+        cam = self.photo_camera.get(name)
+        if cam is None:
+            raise FormatError(file, line, f"unknown photo {name!r}")
+        return cam
+
+    def photos(self, data: bytes) -> tuple[PhotoRow, ...]:
+        file = self.meta.files["photos"]
+        cols = [Column("photo", text, True), Column("camera", text, len(self.cameras) > 1),
+                Column("strip", text), Column("gnss_profile", text), Column("time", number),
+                *[Column(c, number) for c in ("X0", "Y0", "Z0", "omega", "phi", "kappa")]]
+        out = []
+        for line, v in rows(file, data, cols):
+            name = v["photo"]
+            if name in self.photo_camera:
+                raise FormatError(file, line, f"duplicate photo {name!r}")
+            cam_name = v["camera"] or next(iter(self.cameras))
+            if cam_name not in self.cameras:
+                raise FormatError(file, line, f"unknown camera {cam_name!r}")
+            if v["gnss_profile"] is not None and v["gnss_profile"] not in self.profiles:
+                raise FormatError(file, line, f"unknown gnss_profile {v['gnss_profile']!r}")
+            self.photo_camera[name] = self.cameras[cam_name]
+            out.append(PhotoRow(name, cam_name, v["strip"], v["gnss_profile"], v["time"],
+                                v["X0"], v["Y0"], v["Z0"], v["omega"], v["phi"], v["kappa"]))
+        if not out:
+            raise FormatError(file, None, "no photos")
+        return tuple(out)
+
+    def points(self, data: bytes | None) -> tuple[PointRow, ...]:
+        if data is None:
+            return ()
+        file = self.meta.files["points"]
+        cols = [Column("point", text, True), *[Column(c, number, True) for c in "XYZ"]]
+        seen: set[str] = set()
+        out = []
+        for line, v in rows(file, data, cols):
+            if v["point"] in seen:
+                raise FormatError(file, line, f"duplicate point {v['point']!r}")
+            seen.add(v["point"])
+            out.append(PointRow(v["point"], v["X"], v["Y"], v["Z"]))
+        return tuple(out)
+
+    def control(self, data: bytes | None) -> tuple[ControlRow, ...]:
+        if data is None:
+            return ()
+        file = self.meta.files["control"]
+        cols = [Column("point", text, True), Column("kind", text, True),
+                *[Column(c, number, True) for c in "XYZ"], Column("use", text),
+                *[Column(f"sigma_{c}", positive) for c in "xyz"], Column("group", text)]
+        out = []
+        for line, v in rows(file, data, cols):
+            out.append(self._control_row(file, line, v))
+        return tuple(out)
+
+    def _control_row(self, file: str, line: int, v: dict[str, Any]) -> ControlRow:
+        if v["point"] in self.control_points:
+            raise FormatError(file, line, f"duplicate point {v['point']!r}")
+        self.control_points.add(v["point"])
+        if v["kind"] not in ("control", "check"):
+            raise FormatError(file, line, f"kind must be control or check, got {v['kind']!r}")
+        use = v["use"] or "full"
+        if use not in ("full", "horizontal", "vertical"):
+            raise FormatError(file, line, f"use must be full, horizontal or vertical, got {use!r}")
+        needed = {"full": "XYZ", "horizontal": "XY", "vertical": "Z"}[use]
+        for c in needed:
+            if v[c] is None:
+                raise FormatError(file, line, f"'{c}' is empty (use = {use})")
+        group = self.group(file, line, "control", v["group"])
+        return ControlRow(v["point"], v["kind"], v["X"], v["Y"], v["Z"], use,
+                          v["sigma_x"], v["sigma_y"], v["sigma_z"], group)
+
+    def image_points(self, data: bytes) -> tuple[ImageRow, ...]:
+        file = self.meta.files["image_points"]
+        cols = [Column("photo", text, True), Column("point", text, True),
+                Column("x", number, True, False), Column("y", number, True, False),
+                Column("sigma", positive), Column("group", text)]
+        seen: set[tuple[str, str]] = set()
+        default_group: str | None = None
+        out = []
+        for line, v in rows(file, data, cols):
+            cam = self.photo(file, line, v["photo"])
+            key = (v["photo"], v["point"])
+            if key in seen:
+                raise FormatError(file, line, f"point {v['point']!r} measured twice in photo "
+                                  f"{v['photo']!r}")
+            seen.add(key)
+            if v["group"] is None and default_group is not None:
+                group = default_group
+            else:
+                group = self.group(file, line, "image", v["group"])
+                default_group = group if v["group"] is None else default_group
+            x_mm, y_mm = self.to_mm(file, line, cam, v["x"], v["y"])
+            out.append(ImageRow(v["photo"], v["point"], v["x"], v["y"], x_mm, y_mm,
+                                v["sigma"], group))
+        if not out:
+            raise FormatError(file, None, "no image measurements")
+        return tuple(out)
+
+    def to_mm(self, file: str, line: int, cam: CameraSpec, x: float, y: float
+              ) -> tuple[float, float]:
+        """Delivered image coordinates -> mm in the fiducial system (centre, y up)."""
+        if self.meta.image_unit == "px":
+            if cam.pixel_size is None:
+                raise FormatError(file, line, f"pixel coordinates need the pixel_size of "
+                                  f"camera {cam.name!r}")
+            x, y = x * cam.pixel_size, y * cam.pixel_size
+        if self.meta.image_y_axis == "down":
+            y = -y
+        if self.meta.image_origin == "corner":
+            w, h = _format_mm(cam)
+            x -= w / 2
+            y += h / 2 if self.meta.image_y_axis == "down" else -h / 2
+        return x, y
+
+    def gnss(self, data: bytes | None) -> tuple[GnssRow, ...]:
+        if data is None:
+            return ()
+        file = self.meta.files["gnss"]
+        cols = [Column("photo", text, True), *[Column(c, number, True, False) for c in "XYZ"],
+                *[Column(f"sigma_{c}", positive) for c in "xyz"], Column("group", text)]
+        seen: set[str] = set()
+        out = []
+        for line, v in rows(file, data, cols):
+            self.photo(file, line, v["photo"])
+            if v["photo"] in seen:
+                raise FormatError(file, line, f"photo {v['photo']!r} has two GNSS positions")
+            seen.add(v["photo"])
+            out.append(GnssRow(v["photo"], v["X"], v["Y"], v["Z"], v["sigma_x"], v["sigma_y"],
+                               v["sigma_z"], self.group(file, line, "gnss", v["group"])))
+        return tuple(out)
+
+    def imu(self, data: bytes | None) -> tuple[ImuRow, ...]:
+        if data is None:
+            return ()
+        file = self.meta.files["imu"]
+        angles = ("omega", "phi", "kappa")
+        cols = [Column("photo", text, True), *[Column(c, number, True, False) for c in angles],
+                *[Column(f"sigma_{c}", positive) for c in angles], Column("group", text)]
+        seen: set[str] = set()
+        out = []
+        for line, v in rows(file, data, cols):
+            self.photo(file, line, v["photo"])
+            if v["photo"] in seen:
+                raise FormatError(file, line, f"photo {v['photo']!r} has two IMU attitudes")
+            seen.add(v["photo"])
+            out.append(ImuRow(v["photo"], v["omega"], v["phi"], v["kappa"], v["sigma_omega"],
+                              v["sigma_phi"], v["sigma_kappa"],
+                              self.group(file, line, "imu", v["group"])))
+        return tuple(out)
+
+
+def _format_mm(cam: CameraSpec) -> tuple[float, float]:
+    if cam.pixels is not None and cam.pixel_size is not None:
+        return cam.pixels[0] * cam.pixel_size, cam.pixels[1] * cam.pixel_size
+    return cam.format

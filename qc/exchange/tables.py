@@ -1,0 +1,115 @@
+"""The CSV files of a block: strict, line-numbered parsing into rows."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from qc.errors import FormatError
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    parse: Callable[[str], Any]
+    required: bool = False
+    nullable: bool = True
+
+
+def text(value: str) -> str:
+    if value != value.strip():
+        raise ValueError(f"id {value!r} has leading or trailing spaces")
+    return value
+
+
+def number(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise ValueError(f"{value!r} is not a number") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{value!r} is not a finite number")
+    return x
+
+
+def positive(value: str) -> float:
+    x = number(value)
+    if x <= 0:
+        raise ValueError(f"sigma must be > 0, got {value}")
+    return x
+
+
+def rows(name: str, data: bytes, columns: list[Column]) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(line number, values by column) for every data row of CSV file ``name``.
+
+    The header is line 1. Missing required columns, unknown columns, empty required cells
+    and unparsable values raise :class:`FormatError` naming the file and line.
+    """
+    try:
+        decoded = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise FormatError(name, None, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    reader = csv.reader(io.StringIO(decoded, newline=""))
+    try:
+        header = [h.strip() for h in next(reader)]
+    except StopIteration:
+        raise FormatError(name, 1, "empty file: a header row is required") from None
+    except csv.Error as exc:
+        raise FormatError(name, 1, f"not valid CSV: {exc}") from exc
+    by_name = {c.name: c for c in columns}
+    _check_header(name, header, by_name)
+    yield from _parse_rows(name, reader, header, by_name)
+
+
+def _check_header(name: str, header: list[str], by_name: dict[str, Column]) -> None:
+    unknown = [h for h in header if h not in by_name]
+    if unknown:
+        raise FormatError(name, 1, f"unknown column(s): {', '.join(unknown)}")
+    dup = {h for h in header if header.count(h) > 1}
+    if dup:
+        raise FormatError(name, 1, f"duplicate column(s): {', '.join(sorted(dup))}")
+    missing = [c.name for c in by_name.values() if c.required and c.name not in header]
+    if missing:
+        raise FormatError(name, 1, f"missing required column(s): {', '.join(missing)}")
+
+
+def _parse_rows(
+    name: str, reader: Any, header: list[str], by_name: dict[str, Column]
+) -> Iterator[tuple[int, dict[str, Any]]]:
+    cols = [by_name[h] for h in header]
+    absent = {c.name: None for c in by_name.values() if c.name not in header}
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise FormatError(name, reader.line_num, f"not valid CSV: {exc}") from exc
+        line = reader.line_num
+        if not cells or (len(cells) == 1 and not cells[0].strip()):
+            continue
+        if len(cells) != len(cols):
+            raise FormatError(name, line, f"{len(cells)} fields, the header has {len(cols)}")
+        values = dict(absent)
+        for col, cell in zip(cols, cells, strict=True):
+            values[col.name] = _cell(name, line, col, cell)
+        yield line, values
+
+
+def _cell(name: str, line: int, col: Column, cell: str) -> Any:
+    if cell.strip() == "" and col.parse is not text:
+        if col.required and not col.nullable:
+            raise FormatError(name, line, f"'{col.name}' is empty")
+        return None
+    if cell == "" and col.parse is text:
+        if col.required:
+            raise FormatError(name, line, f"'{col.name}' is empty")
+        return None
+    try:
+        return col.parse(cell.strip() if col.parse is not text else cell)
+    except ValueError as exc:
+        raise FormatError(name, line, f"'{col.name}': {exc}") from None

@@ -1,0 +1,1 @@
+SELECT * FROM atqc.camera WHERE block_id = %(block_id)s ORDER BY id;

@@ -1,0 +1,3 @@
+-- Approximate coordinates as delivered in points.csv.
+SELECT name AS point, x, y, z FROM atqc.object_point
+ WHERE block_id = %(block_id)s AND x IS NOT NULL ORDER BY id;
