@@ -101,7 +101,7 @@ def test_z_axis_is_the_ellipsoid_normal_at_the_centre(
     normal = np.array([np.cos(phi) * np.cos(lam), np.cos(phi) * np.sin(lam), np.sin(phi)])
     np.testing.assert_allclose(frame.rotation[2], normal, atol=1e-12)
     np.testing.assert_allclose(frame.rotation @ frame.rotation.T, np.eye(3), atol=1e-14)
-    up = frame.to_local(np.array([centre]) + [0.0, 0.0, 1000.0])
+    up = frame.to_local(np.array([centre]) + np.array([0.0, 0.0, 1000.0]))
     np.testing.assert_allclose(up[0], [0.0, 0.0, 1000.0], atol=1e-6)
 
 
@@ -114,7 +114,7 @@ def test_map_scale_makes_grid_and_ground_distances_differ() -> None:
     grid = 10000.0
     line = np.array([[e0 - 5000.0, n0, 0.0], [e0, n0, 0.0], [e0 + 5000.0, n0, 0.0]])
     lon, lat, _ = geodetic(epsg, line)
-    k = Proj(f"EPSG:{epsg}").get_factors(lon, lat).meridional_scale
+    k = np.asarray(Proj(f"EPSG:{epsg}").get_factors(lon, lat).meridional_scale)
     k_line = (k[0] + 4 * k[1] + k[2]) / 6.0  # Simpson: mean scale along the line
     chord = grid**3 / (24 * 6.38e6**2)  # chord shorter than the arc on the ellipsoid
     assert abs(grid / (ground + chord) - k_line) < 1e-8
@@ -128,7 +128,8 @@ def test_attitudes_hold_convergence_and_tilt(
     frame = LocalFrame.from_block_frame(Frame(epsg), np.array(centre))
     assert frame.rotation is not None
     lon, lat, _ = geodetic(epsg, np.array([centre]))
-    gamma = np.radians(Proj(f"EPSG:{epsg}").get_factors(lon, lat).meridian_convergence[0])
+    factors = Proj(f"EPSG:{epsg}").get_factors(lon, lat)
+    gamma = np.radians(np.asarray(factors.meridian_convergence)[0])
     m = frame.attitude_rotation(np.array([centre]))[0]
     cg, sg = np.cos(gamma), np.sin(gamma)
     np.testing.assert_allclose(m, [[cg, sg, 0], [-sg, cg, 0], [0, 0, 1]], atol=1e-9)
