@@ -14,8 +14,9 @@ from typing import Any
 import numpy as np
 import psycopg
 import shapely
+from psycopg.types.json import Jsonb
 
-from qc.errors import DuplicateBlockError
+from qc.errors import AlreadyArchivedError, DuplicateBlockError
 from qc.exchange.model import ANGLE_TO_RAD, BlockFile
 
 FLOAT8 = "float8"
@@ -57,8 +58,7 @@ def _version(conn: psycopg.Connection, block: BlockFile, new_version: bool) -> i
                           (block.meta.name,)).fetchone()
     last = latest[0] if latest else None
     if same and not new_version:
-        raise DuplicateBlockError(f"this source is already archived as block {same[0]!r} "
-                                  f"version {same[1]} (use --new-version to archive it again)")
+        raise AlreadyArchivedError(same[0], same[1])
     if last is not None and not new_version:
         raise DuplicateBlockError(f"a block named {block.meta.name!r} is already archived "
                                   f"(version {last}); use --new-version for a correction")
@@ -74,8 +74,9 @@ def _named_id(conn: psycopg.Connection, table: str, name: str | None,
                      (name,))
         row = conn.execute("SELECT id FROM atqc.contractor WHERE name = %s", (name,)).fetchone()
     else:
-        row = conn.execute("SELECT id FROM atqc.project WHERE name = %s AND "
-                           "contractor_id IS NOT DISTINCT FROM %s", (name, contractor_id)).fetchone()
+        query = ("SELECT id FROM atqc.project WHERE name = %s AND "
+                 "contractor_id IS NOT DISTINCT FROM %s")
+        row = conn.execute(query, (name, contractor_id)).fetchone()
         if row is None:
             row = conn.execute("INSERT INTO atqc.project (name, contractor_id) VALUES (%s, %s) "
                                "RETURNING id", (name, contractor_id)).fetchone()
@@ -110,7 +111,7 @@ def _insert_block(conn: psycopg.Connection, block: BlockFile, version: int) -> i
         (m.name, version, project_id, contractor_id, m.description, m.flown, m.photo_scale,
          m.horizontal_epsg, m.vertical_epsg, m.height_type, m.local, m.srid, m.angle_unit,
          m.image_unit, m.image_origin, m.image_y_axis, footprint(block),
-         psycopg.types.json.Jsonb(m.files), block.source_hash),
+         Jsonb(m.files), block.source_hash),
     ).fetchone()
     assert row is not None
     return int(row[0])
@@ -135,7 +136,6 @@ class _Ids:
 
     def __init__(self, conn: psycopg.Connection, block_id: int, block: BlockFile) -> None:
         self.block = block_id
-        jsonb = psycopg.types.json.Jsonb
         self.camera = dict(zip([c.name for c in block.cameras], _insert_returning(
             conn, "camera", ("block_id", "name", "principal_distance", "principal_point_x",
                              "principal_point_y", "format_width", "format_height", "pixel_size",
@@ -143,7 +143,7 @@ class _Ids:
                              "lever_arm_x", "lever_arm_y", "lever_arm_z"),
             [(block_id, c.name, c.principal_distance, *c.principal_point, *c.format,
               c.pixel_size, *(c.pixels or (None, None)), c.distortion_model,
-              jsonb(c.distortion), *c.lever_arm) for c in block.cameras]), strict=True))
+              Jsonb(c.distortion), *c.lever_arm) for c in block.cameras]), strict=True))
         strips = sorted({p.strip for p in block.photos if p.strip is not None})
         self.strip = dict(zip(strips, _insert_returning(
             conn, "strip", ("block_id", "name"), [(block_id, s) for s in strips]), strict=True))

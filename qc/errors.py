@@ -30,6 +30,16 @@ class DuplicateBlockError(AtqcError):
     """The block (same source, or same name) is already archived."""
 
 
+class AlreadyArchivedError(DuplicateBlockError):
+    """This very source (same hash) is archived already, as ``name`` version ``version``."""
+
+    def __init__(self, name: str, version: int) -> None:
+        self.name = name
+        self.version = version
+        super().__init__(f"this source is already archived as block {name!r} version {version} "
+                         "(use --new-version to archive it again)")
+
+
 class NotFoundError(AtqcError):
     """A named block, run or object does not exist."""
 

@@ -39,3 +39,12 @@ def current(url: str) -> str | None:
         rev = ctx.get_current_revision()
     engine.dispose()
     return rev
+
+
+def head() -> str:
+    """The newest revision of the migration scripts."""
+    from alembic.script import ScriptDirectory
+
+    rev = ScriptDirectory.from_config(alembic_config("postgresql://")).get_current_head()
+    assert rev is not None
+    return rev

@@ -1,0 +1,94 @@
+"""One function per CLI verb: load -> compute -> save. The CLI only parses and prints."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from qc import cluster, migrate
+from qc.archive import ArchivedBlock, archive_block
+from qc.db import connect
+from qc.errors import AlreadyArchivedError, DatabaseError
+from qc.exchange.reader import read_block
+from qc.exchange.writer import write_block
+from qc.repository import find_block, list_blocks, load_block_file
+
+
+def database() -> str:
+    """The database URL, with the schema at the newest revision.
+
+    The private cluster is migrated on demand; a server named by ``ATQC_DATABASE_URL`` is
+    only checked (its administrator runs ``atqc db upgrade``).
+    """
+    url = cluster.database_url()
+    head = migrate.head()
+    if migrate.current(url) != head:
+        if os.environ.get("ATQC_DATABASE_URL"):
+            raise DatabaseError(f"the database schema is not at revision {head}: "
+                                "run `atqc db upgrade`")
+        migrate.upgrade(url)
+    return url
+
+
+@dataclass(frozen=True)
+class DbStatus:
+    url: str
+    private: bool
+    running: bool
+    revision: str | None
+    head: str
+
+
+def db_status() -> DbStatus:
+    """Where the database is, whether it runs and which schema revision it has."""
+    external = os.environ.get("ATQC_DATABASE_URL")
+    if external:
+        return DbStatus(external, False, True, migrate.current(external), migrate.head())
+    c = cluster.locate()
+    port = cluster.running_port(c)
+    url = cluster.url_for(port) if port else ""
+    revision = migrate.current(url) if port else None
+    return DbStatus(url, True, port is not None, revision, migrate.head())
+
+
+def db_start() -> str:
+    url = cluster.start()
+    migrate.upgrade(url)
+    return url
+
+
+def db_upgrade(revision: str = "head") -> str:
+    url = cluster.database_url()
+    migrate.upgrade(url, revision)
+    return migrate.current(url) or "base"
+
+
+def import_block(path: Path, new_version: bool = False,
+                 skip_archived: bool = False) -> ArchivedBlock | AlreadyArchivedError:
+    """Read, check and archive the block at ``path`` in one transaction.
+
+    With ``skip_archived``, a source that is archived already is not an error: the
+    :class:`AlreadyArchivedError` is returned instead of raised.
+    """
+    block = read_block(path)
+    try:
+        with connect(database()) as conn:
+            return archive_block(conn, block, new_version=new_version)
+    except AlreadyArchivedError as exc:
+        if skip_archived and not new_version:
+            return exc
+        raise
+
+
+def export_block(ref: str, out: Path) -> Path:
+    """Write the archived block ``ref`` as delivered into folder ``out``."""
+    with connect(database()) as conn:
+        block = load_block_file(conn, find_block(conn, ref))
+    return write_block(block, out)
+
+
+def blocks() -> list[dict[str, Any]]:
+    with connect(database()) as conn:
+        return list_blocks(conn)

@@ -1,0 +1,156 @@
+"""The ``atqc`` command line: parses arguments, calls :mod:`qc.actions`, prints results."""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from functools import wraps
+from pathlib import Path
+from typing import Any, TypeVar
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from qc import actions
+from qc.errors import AlreadyArchivedError, AtqcError
+
+app = typer.Typer(help="Quality control of aerial-triangulation blocks.", no_args_is_help=True,
+                  add_completion=False, pretty_exceptions_enable=False)
+db_app = typer.Typer(help="The database: private cluster or ATQC_DATABASE_URL.",
+                     no_args_is_help=True)
+app.add_typer(db_app, name="db")
+out = Console(width=None if sys.stdout.isatty() else 160)
+err = Console(stderr=True)
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def reports_errors(func: F) -> F:
+    """Print an :class:`AtqcError` as one line on stderr and exit 1 (no traceback)."""
+
+    @wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except AtqcError as exc:
+            err.print(f"[red]atqc: error:[/red] {exc}", highlight=False, soft_wrap=True)
+            raise typer.Exit(1) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def print_json(data: Any) -> None:
+    sys.stdout.write(json.dumps(data, indent=2, default=str) + "\n")
+
+
+def print_table(rows: list[dict[str, Any]], title: str | None = None) -> None:
+    if not rows:
+        out.print("(none)")
+        return
+    table = Table(title=title)
+    for key in rows[0]:
+        table.add_column(key, justify="right" if isinstance(rows[0][key], int | float) else "left")
+    for row in rows:
+        table.add_row(*[_fmt(v) for v in row.values()])
+    out.print(table)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return str(int(v)) if v.is_integer() and abs(v) < 1e12 else f"{v:.4g}"
+    if hasattr(v, "strftime"):
+        return str(v.strftime("%Y-%m-%d %H:%M"))
+    return str(v)
+
+
+@db_app.command("start")
+@reports_errors
+def db_start() -> None:
+    """Start (or reuse) the private cluster and migrate it; prints its URL."""
+    out.print(actions.db_start(), highlight=False)
+
+
+@db_app.command("stop")
+@reports_errors
+def db_stop() -> None:
+    """Stop the private cluster."""
+    from qc import cluster
+
+    out.print("stopped" if cluster.stop() else "not running")
+
+
+@db_app.command("status")
+@reports_errors
+def db_status(as_json: bool = typer.Option(False, "--json")) -> None:
+    """Where the database is, whether it runs, and its schema revision."""
+    s = actions.db_status()
+    data = {"url": s.url, "private": s.private, "running": s.running, "revision": s.revision,
+            "head": s.head}
+    if as_json:
+        print_json(data)
+    else:
+        for k, v in data.items():
+            out.print(f"{k:9} {v}", highlight=False)
+
+
+@db_app.command("upgrade")
+@reports_errors
+def db_upgrade(revision: str = typer.Argument("head")) -> None:
+    """Migrate the schema (to the newest revision by default)."""
+    out.print(f"schema at revision {actions.db_upgrade(revision)}")
+
+
+@db_app.command("url")
+@reports_errors
+def db_url() -> None:
+    """Print the database URL (starting the private cluster when needed)."""
+    out.print(actions.database(), highlight=False)
+
+
+@app.command("import")
+@reports_errors
+def import_(path: Path = typer.Argument(..., help="Block folder or .zip"),
+            new_version: bool = typer.Option(False, "--new-version",
+                                             help="Archive as a new version of the block"),
+            skip_archived: bool = typer.Option(False, "--skip-archived",
+                                               help="Not an error when this source is archived")
+            ) -> None:
+    """Archive a block delivered in the exchange format (one transaction)."""
+    a = actions.import_block(path, new_version=new_version, skip_archived=skip_archived)
+    if isinstance(a, AlreadyArchivedError):
+        out.print(f"already archived as block {a.name!r} version {a.version}", highlight=False)
+        return
+    counts = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in a.counts.items())
+    out.print(f"archived block {a.name!r} version {a.version} (id {a.block_id}): {counts} "
+              f"in {a.seconds:.2f} s", highlight=False)
+
+
+@app.command("export")
+@reports_errors
+def export(block: str = typer.Argument(..., help="Block name, name@version or #id"),
+           path: Path = typer.Argument(..., help="Output folder")) -> None:
+    """Write an archived block in the exchange format, as delivered."""
+    out.print(f"wrote {actions.export_block(block, path)}", highlight=False)
+
+
+@app.command("blocks")
+@reports_errors
+def blocks(as_json: bool = typer.Option(False, "--json")) -> None:
+    """List archived blocks with their photo, point and measurement counts."""
+    rows = actions.blocks()
+    if as_json:
+        print_json(rows)
+    else:
+        print_table(rows, title="Archived blocks")
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()
