@@ -29,11 +29,12 @@ import numpy as np
 import numpy.typing as npt
 from pyproj import CRS, Transformer
 
-from solver.block import Frame
+from solver.block import Block, Frame
 
 FloatArray = npt.NDArray[np.float64]
 
 _STEP_M = 10.0  # finite-difference step of the Jacobian; PROJ is exact to ~1e-9 m
+_STEP_DEG = 1e-4  # the same for a geographic CRS (about 10 m)
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,6 +49,7 @@ class LocalFrame:
     rotation: FloatArray | None = None
     _to_geodetic: Transformer | None = None
     _to_ecef: Transformer | None = None
+    _steps: tuple[float, float, float] = (_STEP_M, _STEP_M, _STEP_M)
 
     @classmethod
     def identity(cls) -> LocalFrame:
@@ -74,7 +76,14 @@ class LocalFrame:
         centre = np.asarray(centre_xyz, dtype=np.float64).reshape(3)
         lon, lat, h = to_geodetic.transform(centre[0], centre[1], centre[2])
         origin = np.array(to_ecef.transform(lon, lat, h))
-        return cls(origin, enu_rotation(np.radians(lon), np.radians(lat)), to_geodetic, to_ecef)
+        step = _STEP_DEG if crs.is_geographic else _STEP_M
+        return cls(origin, enu_rotation(np.radians(lon), np.radians(lat)), to_geodetic, to_ecef,
+                   (step, step, _STEP_M))
+
+    @classmethod
+    def for_block(cls, block: Block) -> LocalFrame:
+        """Tangent frame at the centre of the block's known coordinates (:func:`block_centre`)."""
+        return cls.from_block_frame(block.frame, block_centre(block))
 
     @property
     def is_identity(self) -> bool:
@@ -109,8 +118,8 @@ class LocalFrame:
     def jacobian(self, xyz: FloatArray) -> FloatArray:
         """d(local)/d(block CRS) at points ``xyz`` (n, 3): (n, 3, 3), central differences.
 
-        Propagates covariances of coordinates: ``S_local = J S_block J^T``. Only for a
-        projected CRS with metric axes; a geographic CRS gives per-degree columns.
+        Propagates covariances of coordinates: ``S_local = J S_block J^T`` (a geographic
+        CRS gives per-degree columns).
         """
         p = _points(xyz)
         if self.is_identity:
@@ -118,8 +127,9 @@ class LocalFrame:
         jac = np.empty((p.shape[0], 3, 3))
         for axis in range(3):
             step = np.zeros(3)
-            step[axis] = _STEP_M
-            jac[:, :, axis] = (self.to_local(p + step) - self.to_local(p - step)) / (2 * _STEP_M)
+            step[axis] = self._steps[axis]
+            diff = self.to_local(p + step) - self.to_local(p - step)
+            jac[:, :, axis] = diff / (2 * self._steps[axis])
         return jac
 
     def attitude_rotation(self, xyz: FloatArray) -> FloatArray:
@@ -141,6 +151,23 @@ class LocalFrame:
             return np.array(rotation, dtype=np.float64)
         m = self.attitude_rotation(xyz)
         return np.swapaxes(m, 1, 2) @ np.asarray(rotation, dtype=np.float64)
+
+
+def block_centre(block: Block) -> FloatArray:
+    """Centre of a block: middle of the bounding box of every known horizontal position
+    (control, GNSS, approximate EO and points), at the mean known ground height (control and
+    approximate points; the mean of all known heights when there are none)."""
+    ground = np.vstack([block.control.xyz.reshape(-1, 3), block.point_xyz.reshape(-1, 3)])
+    air = np.vstack([block.gnss.xyz.reshape(-1, 3), block.photo_eo[:, :3].reshape(-1, 3)])
+    everything = np.vstack([ground, air])
+    xy = everything[np.isfinite(everything[:, :2]).all(axis=1), :2]
+    if xy.size == 0:
+        raise ValueError(f"block {block.name!r} has no known coordinates to centre a frame on")
+    heights = ground[:, 2][np.isfinite(ground[:, 2])]
+    if heights.size == 0:
+        heights = everything[:, 2][np.isfinite(everything[:, 2])]
+    z = float(heights.mean()) if heights.size else 0.0
+    return np.array([*(0.5 * (xy.min(axis=0) + xy.max(axis=0))), z])
 
 
 def enu_rotation(lon: float, lat: float) -> FloatArray:

@@ -375,18 +375,32 @@ def undeterminable_parameters(
     """
     xa, ya = _as_points(x, y)
     cols = model.jacobian(xa, ya).reshape(2 * xa.size, model.n)
-    basis = np.zeros((2 * xa.size, 0))
+    m = 0
     if others is not None:
-        basis = _orthonormal(np.asarray(others, dtype=np.float64).reshape(2 * xa.size, -1),
-                             rtol)
+        other = np.asarray(others, dtype=np.float64).reshape(2 * xa.size, -1)
+        cols, m = np.column_stack([other, cols]), other.shape[1]
+    reduced = _triangular_factor(cols)
+    basis = _orthonormal(reduced[:, :m], rtol)
     dependent: list[str] = []
     for j, name in enumerate(model.names):
-        q = _residual_direction(cols[:, j], basis, rtol)
+        q = _residual_direction(reduced[:, m + j], basis, rtol)
         if q is None:
             dependent.append(name)
         else:
             basis = np.column_stack([basis, q])
     return tuple(dependent)
+
+
+def _triangular_factor(a: FloatArray) -> FloatArray:
+    """R of a Householder QR of the column-normalized ``a``: the same inner products between
+    columns as ``a``, in a (n, n) matrix, so the rank test costs nothing per point."""
+    norms = np.linalg.norm(a, axis=0)
+    ok = (norms > 0) & np.isfinite(norms)
+    scaled = np.where(ok, a / np.where(ok, norms, 1.0), 0.0)
+    if scaled.shape[0] < scaled.shape[1]:
+        return scaled
+    r: FloatArray = np.linalg.qr(scaled, mode="r")  # type: ignore[assignment]
+    return r
 
 
 def _residual_direction(col: FloatArray, basis: FloatArray, rtol: float) -> FloatArray | None:

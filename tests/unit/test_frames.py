@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 from pyproj import CRS, Proj, Transformer
 
-from solver.block import Frame
-from solver.frames import LocalFrame, enu_rotation
+from solver.block import (
+    Block,
+    Camera,
+    ControlObservations,
+    Frame,
+    ImageObservations,
+    empty_gnss,
+    empty_imu,
+)
+from solver.frames import LocalFrame, block_centre, enu_rotation
 from solver.geometry import rotation_matrix
 
 # (EPSG, block centre): Poland CS92 away from its central meridian, ETRS89 / UTM 34N.
@@ -158,3 +166,42 @@ def test_jacobian_propagates_grid_scale() -> None:
     np.testing.assert_allclose(np.linalg.norm(jac[:, :, 0], axis=1),
                                (1 + np.asarray(h) / radius) / k, rtol=2e-6)
     np.testing.assert_allclose(np.linalg.norm(jac[:, :, 2], axis=1), 1.0, atol=1e-9)
+
+
+def test_geographic_block_crs() -> None:
+    """A block in ETRS89 lon/lat with ellipsoidal heights: same geometry as in its UTM zone."""
+    centre = np.array([20.5, 50.2, 250.0])
+    frame = LocalFrame.from_block_frame(Frame(4258), centre)
+    rng = np.random.default_rng(6)
+    pts = centre + np.column_stack([rng.uniform(-0.15, 0.15, (30, 2)), rng.uniform(0, 3000, 30)])
+    local = frame.to_local(pts)
+    np.testing.assert_allclose(frame.from_local(local), pts, atol=1e-11)  # degrees: ~1e-6 m
+    utm = Transformer.from_crs(CRS(4258).to_3d(), CRS(25834).to_3d(), always_xy=True)
+    as_utm = np.column_stack(utm.transform(pts[:, 0], pts[:, 1], pts[:, 2]))
+    c_utm = np.array(utm.transform(*centre))
+    utm_frame = LocalFrame.from_block_frame(Frame(25834), c_utm)
+    np.testing.assert_allclose(utm_frame.to_local(as_utm), local, atol=1e-6)
+    m = frame.attitude_rotation(centre[None])[0]
+    np.testing.assert_allclose(m, np.eye(3), atol=1e-9)  # geographic axes are E, N, up
+
+
+def test_frame_for_a_block_is_centred_on_its_coordinates() -> None:
+    nan = np.nan
+    control = ControlObservations(
+        point=np.array([0, 1]), xyz=np.array([[649000.0, 399000.0, 100.0],
+                                              [651000.0, 401000.0, 200.0]]),
+        sigma=np.full((2, 3), 0.05), use=("full", "full"), group=np.array([0, 0]))
+    empty_image = ImageObservations(np.zeros(0, np.int64), np.zeros(0, np.int64),
+                                    np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64))
+    block = Block(
+        name="b", frame=Frame(2180), cameras=(Camera("c", 153.0),), profiles=(), groups=(),
+        photo_ids=("p1",), photo_camera=np.array([0]), photo_profile=np.array([-1]),
+        photo_time=np.array([nan]),
+        photo_eo=np.array([[653000.0, 400000.0, 2100.0, 0.0, 0.0, 0.0]]),
+        point_ids=("g1", "g2", "t1"), point_kind=("control", "control", "tie"),
+        point_xyz=np.array([[nan, nan, nan], [nan, nan, nan], [650000.0, 400000.0, nan]]),
+        image=empty_image, control=control, gnss=empty_gnss(), imu=empty_imu())
+    np.testing.assert_allclose(block_centre(block), [651000.0, 400000.0, 150.0])
+    frame = LocalFrame.for_block(block)
+    np.testing.assert_allclose(frame.to_local(np.array([[651000.0, 400000.0, 150.0]])), 0.0,
+                               atol=1e-6)
