@@ -91,14 +91,16 @@ class LocalFrame:
 
     def to_ecef(self, xyz: FloatArray) -> FloatArray:
         """Geocentric coordinates of block-CRS points ``xyz`` (n, 3)."""
-        assert self._to_geodetic is not None and self._to_ecef is not None, "identity frame"
+        if self._to_geodetic is None or self._to_ecef is None:
+            raise ValueError("a local engineering frame has no geocentric coordinates")
         p = _points(xyz)
         lon, lat, h = self._to_geodetic.transform(p[:, 0], p[:, 1], p[:, 2])
         return np.column_stack(self._to_ecef.transform(lon, lat, h))
 
     def from_ecef(self, ecef: FloatArray) -> FloatArray:
         """Block-CRS coordinates of geocentric points ``ecef`` (n, 3)."""
-        assert self._to_geodetic is not None and self._to_ecef is not None, "identity frame"
+        if self._to_geodetic is None or self._to_ecef is None:
+            raise ValueError("a local engineering frame has no geocentric coordinates")
         p = _points(ecef)
         lon, lat, h = self._to_ecef.transform(p[:, 0], p[:, 1], p[:, 2], direction="INVERSE")
         return np.column_stack(self._to_geodetic.transform(lon, lat, h, direction="INVERSE"))

@@ -54,6 +54,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from solver.block import Camera
+
 FloatArray = npt.NDArray[np.float64]
 ApKind = Literal["ebner12", "gruen44", "physical"]
 BasisFunction = Callable[[FloatArray, FloatArray], FloatArray]
@@ -111,6 +113,17 @@ class APModel:
         """Partials d(dx, dy)/dp of shape (k, 2, n) at image points (x, y) [mm, pp system]."""
         xa, ya = _as_points(x, y)
         return self._basis(xa, ya)[:, :, self._columns] * self.scale
+
+    def design(self, xy: FloatArray, camera: Camera | None = None) -> FloatArray:
+        """:meth:`jacobian` at points ``xy`` (k, 2) [mm, pp system]; ``camera``, if given,
+        must be the one the model was built for."""
+        if camera is not None and (
+            tuple(map(float, camera.format_mm)) != self.format_mm
+            or float(camera.principal_distance) != self.principal_distance
+        ):
+            raise ValueError(f"{self.kind} model built for another camera than {camera.name!r}")
+        pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        return self.jacobian(pts[:, 0], pts[:, 1])
 
     def correction(
         self, x: FloatArray, y: FloatArray, params: FloatArray
@@ -171,6 +184,13 @@ def ap_model(
     model = APModel(kind, names, terms, scale, fmt, float(principal_distance), gs, basis,
                     cols, names, terms, scale)
     return model if parameters is None else model.select(parameters)
+
+
+def ap_model_for(
+    camera: Camera, kind: ApKind, parameters: Iterable[str] | None = None
+) -> APModel:
+    """:func:`ap_model` for a camera of the block (its format and principal distance)."""
+    return ap_model(kind, camera.format_mm, camera.principal_distance, parameters)
 
 
 def _as_points(x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:

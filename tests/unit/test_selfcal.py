@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from solver.block import Camera
 from solver.geometry import project, rotation_matrix
 from solver.selfcal import (
     PHYSICAL_NAMES,
     ap_model,
+    ap_model_for,
     brown_correction,
     correct_image_coordinates,
     undeterminable_parameters,
@@ -208,3 +210,12 @@ def test_rank_test_names_parameters_without_points() -> None:
     model = ap_model("physical", FORMAT, C)
     names = undeterminable_parameters(model, np.zeros(5), np.zeros(5))
     assert names == tuple(m for m in PHYSICAL_NAMES if m not in ("dx0", "dy0"))
+
+
+def test_model_for_a_block_camera() -> None:
+    camera = Camera("RC30", 153.12, format_mm=(230.0, 230.0))
+    model = ap_model_for(camera, "ebner12", ["b1", "b3"])
+    xy = np.array([[10.0, -20.0], [100.0, 90.0]])
+    np.testing.assert_array_equal(model.design(xy, camera), model.jacobian(xy[:, 0], xy[:, 1]))
+    with pytest.raises(ValueError, match="another camera"):
+        model.design(xy, Camera("DMC", 120.0, format_mm=(165.9, 92.2)))
