@@ -166,7 +166,9 @@ def ap_model(
 
     ``parameters`` switches on a subset by name (None: all). ``grid_spacing_mm`` is Ebner's
     b (Gruen: the outer nodes of the 5 x 5 grid), one value or (bx, by); default 0.4 x the
-    format side. It changes only the parameters' definition, not the adjusted coordinates.
+    format side. It changes the parameters' definition; the corrections it adds to the
+    orthogonal set differ only by terms of lower degree, which the exterior orientation
+    (shifts, scale, rotation, tilts) nearly absorbs.
     """
     if kind == "physical":
         names: tuple[str, ...] = PHYSICAL_NAMES
