@@ -296,6 +296,22 @@ def correct_image_coordinates(
     return xy + np.stack([dx, dy], axis=1)
 
 
+def distort_image_coordinates(
+    xy: FloatArray,
+    distortion: Mapping[str, float],
+    principal_point: tuple[float, float] = (0.0, 0.0),
+    iterations: int = 8,
+) -> FloatArray:
+    """Inverse of :func:`correct_image_coordinates`: the measured coordinates whose
+    correction gives the ideal ``xy`` (k, 2) [mm] (fixed-point iteration; for simulation)."""
+    ideal = np.asarray(xy, dtype=np.float64)
+    measured = ideal.copy()
+    for _ in range(iterations):
+        measured = ideal - (correct_image_coordinates(measured, distortion, principal_point)
+                            - measured)
+    return measured
+
+
 # --- orthogonal polynomial sets (Ebner, Gruen) ---------------------------------------------
 
 

@@ -13,6 +13,7 @@ from solver.selfcal import (
     ap_model_for,
     brown_correction,
     correct_image_coordinates,
+    distort_image_coordinates,
     undeterminable_parameters,
 )
 
@@ -219,3 +220,13 @@ def test_model_for_a_block_camera() -> None:
     np.testing.assert_array_equal(model.design(xy, camera), model.jacobian(xy[:, 0], xy[:, 1]))
     with pytest.raises(ValueError, match="another camera"):
         model.design(xy, Camera("DMC", 120.0, format_mm=(165.9, 92.2)))
+
+
+def test_distortion_inverts_the_certificate_correction() -> None:
+    rng = np.random.default_rng(7)
+    ideal = rng.uniform(-115.0, 115.0, (40, 2))
+    dist = {"k1": -5e-9, "k2": 2e-14, "p1": 3e-7, "p2": -2e-7, "b1": 1e-5}
+    measured = distort_image_coordinates(ideal, dist, (0.02, -0.01))
+    assert np.abs(measured - ideal).max() > 1e-3  # a real distortion (> 1 um)
+    back = correct_image_coordinates(measured, dist, (0.02, -0.01))
+    np.testing.assert_allclose(back, ideal, atol=1e-12)
