@@ -180,7 +180,7 @@ def ap_model(
         names, terms, basis = _orthogonal_set(kind, gs)
     else:
         raise ValueError(f"unknown additional-parameter model {kind!r}")
-    scale = _scale(kind, names, basis, format_mm)
+    scale = _scale(kind, basis, format_mm)
     cols = np.arange(len(names), dtype=np.int64)
     fmt = (float(format_mm[0]), float(format_mm[1]))
     model = APModel(kind, names, terms, scale, fmt, float(principal_distance), gs, basis,
@@ -215,9 +215,7 @@ def _grid_spacing(
     return float(bx), float(by)
 
 
-def _scale(
-    kind: ApKind, names: tuple[str, ...], basis: BasisFunction, format_mm: tuple[float, float]
-) -> FloatArray:
+def _scale(kind: ApKind, basis: BasisFunction, format_mm: tuple[float, float]) -> FloatArray:
     """Unscaled coefficient per unit parameter: 1 um of largest displacement over the format."""
     hx, hy = 0.5 * float(format_mm[0]), 0.5 * float(format_mm[1])
     gx, gy = np.meshgrid(np.linspace(-hx, hx, _SAMPLES), np.linspace(-hy, hy, _SAMPLES))
