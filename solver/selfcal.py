@@ -427,6 +427,16 @@ def undeterminable_parameters(
     return tuple(dependent)
 
 
+def orientation_directions(x: FloatArray, y: FloatArray) -> FloatArray:
+    """Image displacements (k, 2, 6) that a near-vertical photo's exterior orientation makes:
+    two shifts, scale, rotation and the two projective tilts, for ``others`` of
+    :func:`undeterminable_parameters` when no GNSS or IMU observes the orientation."""
+    xa, ya = _as_points(x, y)
+    one, zero = np.ones_like(xa), np.zeros_like(xa)
+    cols = [(one, zero), (zero, one), (xa, ya), (-ya, xa), (xa * xa, xa * ya), (xa * ya, ya * ya)]
+    return np.stack([np.stack(c, axis=1) for c in cols], axis=2)
+
+
 def _triangular_factor(a: FloatArray) -> FloatArray:
     """R of a Householder QR of the column-normalized ``a``: the same inner products between
     columns as ``a``, in a (n, n) matrix, so the rank test costs nothing per point."""

@@ -14,6 +14,7 @@ from solver.selfcal import (
     brown_correction,
     correct_image_coordinates,
     distort_image_coordinates,
+    orientation_directions,
     undeterminable_parameters,
 )
 
@@ -26,13 +27,6 @@ def grid(nodes_per_side: int, half_width: float) -> tuple[np.ndarray, np.ndarray
     nodes = np.linspace(-half_width, half_width, nodes_per_side)
     gx, gy = np.meshgrid(nodes, nodes)
     return gx.ravel(), gy.ravel()
-
-
-def eo_directions(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Image-plane effects the exterior orientation absorbs: shifts, scale, rotation, tilts."""
-    one, zero = np.ones_like(x), np.zeros_like(x)
-    cols = [(one, zero), (zero, one), (x, y), (-y, x), (x * x, x * y), (x * y, y * y)]
-    return np.stack([np.stack(c, axis=1) for c in cols], axis=2)
 
 
 def random_points(k: int = 50, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -83,7 +77,7 @@ def test_sets_are_orthogonal_on_their_grid(
     corr = gram / np.outer(d, d)
     np.testing.assert_allclose(corr, np.eye(n), atol=1e-12)
     # and orthogonal to everything the exterior orientation absorbs
-    eo = eo_directions(gx, gy).reshape(-1, 6)
+    eo = orientation_directions(gx, gy).reshape(-1, 6)
     cos = (eo.T @ a) / np.outer(np.linalg.norm(eo, axis=0), d)
     assert np.abs(cos).max() < 1e-12
     # complete: AP set + EO directions span every function on the grid
@@ -196,14 +190,14 @@ def test_rank_test_names_radial_terms_on_a_circle() -> None:
 def test_rank_test_with_exterior_orientation_and_sparse_points() -> None:
     gruen = ap_model("gruen44", FORMAT, C)
     x, y = grid(3, B)  # Ebner's 9 points: 18 observations, 6 taken by the orientation
-    eo = eo_directions(x, y)
+    eo = orientation_directions(x, y)
     dependent = undeterminable_parameters(gruen, x, y, others=eo)
     assert len(dependent) == 44 - 12
     assert undeterminable_parameters(ap_model("ebner12", FORMAT, C), x, y, others=eo) == ()
     # a principal point next to the orientation's shift is what the rank test must name
     phys = ap_model("physical", FORMAT, C, parameters=["dx0", "dy0", "K1"])
     xr, yr = random_points(30)
-    assert undeterminable_parameters(phys, xr, yr, others=eo_directions(xr, yr)) == (
+    assert undeterminable_parameters(phys, xr, yr, others=orientation_directions(xr, yr)) == (
         "dx0", "dy0")
 
 
