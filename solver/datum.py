@@ -1,0 +1,118 @@
+"""Datum of the adjustment: diagnostics before solving, and the free network.
+
+Datum checks (a block failing them raises :class:`DatumDefectError` naming the problem):
+
+- without GNSS centres: at least 2 horizontal and 3 vertical control points;
+- with GNSS centres whose profiles all carry a shift: at least 1 horizontal and 1 vertical
+  control point (the shifts take up the translation);
+- photos with fewer than 3 image points and not both a GNSS position and an IMU attitude
+  raise :class:`WeakPhotoError` naming them.
+
+Anything subtler (e.g. drift parameters taking up a rotation, an additional parameter the
+image points do not determine) shows as a vanishing pivot of the factorization and raises
+:class:`UndeterminableParameterError` naming the parameters.
+
+Free network: the datum is fixed first by 7 minimal constraints on projection centres
+(X0, Y0, Z0 of the two photos farthest apart, one coordinate of the photo farthest from
+their line); after convergence the solution is moved by the similarity transformation
+(Helmert, 7 parameters) that minimises the sum of squared corrections of the object points
+to their approximations: the inner-constraint (minimum-norm) datum on the points. Residuals,
+sigma0 and redundancy numbers do not depend on the datum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.block import Block, FloatArray
+from solver.errors import DatumDefectError, WeakPhotoError
+from solver.geometry import angles_from_matrix, rotation_matrix
+from solver.model import State
+from solver.normal import Observations
+from solver.params import ParameterLayout
+
+
+def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
+                free_network: bool) -> None:
+    """Raise DatumDefectError / WeakPhotoError for blocks that cannot be adjusted."""
+    _check_photos(block, layout, obs)
+    if free_network:
+        return
+    ctl = obs.control
+    held = layout.point_fixed & layout.point_active[:, None]
+    horizontal = {int(p) for p, c in zip(ctl.point, ctl.component, strict=True) if c < 2}
+    horizontal |= set(np.flatnonzero(held[:, 0] & held[:, 1]).tolist())
+    vertical = {int(p) for p, c in zip(ctl.point, ctl.component, strict=True) if c == 2}
+    vertical |= set(np.flatnonzero(held[:, 2]).tolist())
+    n_h, n_v = len(horizontal), len(vertical)
+    n_gnss = len(np.unique(obs.gnss.photo))
+    if n_gnss < 3:
+        if n_h < 2 or n_v < 3:
+            raise DatumDefectError(
+                f"datum defect: {n_h} horizontal and {n_v} vertical control point(s) and "
+                f"{n_gnss} GNSS centre(s); without GNSS a datum needs at least 2 horizontal "
+                "and 3 vertical control points (not on one line), or set free_network = true")
+        return
+    all_shifted = bool(np.all(obs.gnss.shift_index[:, 0] >= 0))
+    if all_shifted and (n_h < 1 or n_v < 1):
+        raise DatumDefectError(
+            f"datum defect: every GNSS profile has a shift, which takes up the block's "
+            f"translation, but there are {n_h} horizontal and {n_v} vertical control "
+            "point(s); at least 1 of each is needed (or use profile model 'none')")
+
+
+def _check_photos(block: Block, layout: ParameterLayout, obs: Observations) -> None:
+    n_pts = np.bincount(obs.image.photo, minlength=block.n_photos)
+    gnss = np.zeros(block.n_photos, dtype=bool)
+    gnss[obs.gnss.photo] = True
+    imu = np.zeros(block.n_photos, dtype=bool)
+    imu[obs.imu.photo] = True
+    weak = np.flatnonzero((n_pts < 3) & ~(gnss & imu))
+    if len(weak):
+        ids = tuple(block.photo_ids[int(i)] for i in weak)
+        shown = ", ".join(f"{block.photo_ids[int(i)]} ({n_pts[i]} points)" for i in weak[:10])
+        raise WeakPhotoError(
+            f"{len(weak)} photo(s) with fewer than 3 image points and no GNSS + IMU "
+            f"orientation: {shown}" + (" ..." if len(weak) > 10 else ""), ids)
+
+
+def minimal_constraints(layout: ParameterLayout, state: State) -> None:
+    """Mark 7 projection-centre coordinates as fixed (in ``layout.camera_fixed``)."""
+    c = state.eo[:, :3]
+    d2 = ((c - c.mean(axis=0)) ** 2).sum(axis=1)
+    a = int(np.argmax(d2))
+    b = int(np.argmax(((c - c[a]) ** 2).sum(axis=1)))
+    ab = c[b] - c[a]
+    rel = c - c[a]
+    cross = np.cross(rel, ab)
+    k = int(np.argmax((cross**2).sum(axis=1)))
+    normal = cross[k] / max(float(np.linalg.norm(cross[k])), 1e-300)
+    comp = int(np.argmax(np.abs(normal)))
+    fixed = layout.camera_fixed
+    fixed[6 * a : 6 * a + 3] = True
+    fixed[6 * b : 6 * b + 3] = True
+    fixed[6 * k + comp] = True
+
+
+def helmert(source: FloatArray, target: FloatArray) -> tuple[float, FloatArray, FloatArray]:
+    """Similarity (scale s, rotation Q, translation t) minimising |s Q source + t - target|^2
+    (Umeyama 1991); ``source`` and ``target`` are (n, 3)."""
+    ms, mt = source.mean(axis=0), target.mean(axis=0)
+    a, b = source - ms, target - mt
+    u, sv, vt = np.linalg.svd(b.T @ a)
+    d = np.ones(3)
+    d[2] = np.sign(np.linalg.det(u @ vt))
+    q = u @ np.diag(d) @ vt
+    s = float((sv * d).sum() / (a**2).sum())
+    return s, q, mt - s * q @ ms
+
+
+def to_inner_constraints(state: State, approx_xyz: FloatArray, active: np.ndarray) -> State:
+    """Move ``state`` by the similarity that fits its active points to ``approx_xyz``."""
+    s, q, t = helmert(state.xyz[active], approx_xyz[active])
+    out = state.copy()
+    out.xyz[active] = s * state.xyz[active] @ q.T + t
+    out.eo[:, :3] = s * state.eo[:, :3] @ q.T + t
+    rot = q @ rotation_matrix(state.eo[:, 3:]).reshape(-1, 3, 3)
+    out.eo[:, 3:] = angles_from_matrix(rot).reshape(-1, 3)
+    return out
