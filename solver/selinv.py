@@ -209,6 +209,33 @@ def _takahashi(
 
 
 @njit(cache=True)
+def lookup_entry(
+    r: int,
+    c: int,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    z: FloatArray,
+) -> float:
+    """Z[r, c] for permuted indices r, c; NaN outside the pattern (callable from numba)."""
+    if r < c:
+        r, c = c, r
+    t = sn_of[c]
+    ft, nst = start[t], start[t + 1] - start[t]
+    if r < ft + nst:
+        q = r - ft
+    else:
+        lo, hi = rows_ptr[t] + nst, rows_ptr[t + 1]
+        q = lo + np.searchsorted(rows_idx[lo:hi], r)
+        if q == hi or rows_idx[q] != r:
+            return np.nan
+        q -= rows_ptr[t]
+    return z[pan_ptr[t] + q * nst + (c - ft)]
+
+
+@njit(cache=True)
 def _lookup(
     pi: IntArray,
     pj: IntArray,
@@ -223,20 +250,9 @@ def _lookup(
     out = np.empty(pi.shape[0], dtype=np.float64)
     missing = 0
     for k in range(pi.shape[0]):
-        r, c = max(pi[k], pj[k]), min(pi[k], pj[k])
-        t = sn_of[c]
-        ft, nst = start[t], start[t + 1] - start[t]
-        if r < ft + nst:
-            q = r - ft
-        else:
-            lo, hi = rows_ptr[t] + nst, rows_ptr[t + 1]
-            q = lo + np.searchsorted(rows_idx[lo:hi], r)
-            if q == hi or rows_idx[q] != r:
-                out[k] = np.nan
-                missing += 1
-                continue
-            q -= rows_ptr[t]
-        out[k] = z[pan_ptr[t] + q * nst + (c - ft)]
+        out[k] = lookup_entry(pi[k], pj[k], start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        if np.isnan(out[k]):
+            missing += 1
     return out, np.array([missing], dtype=np.int64)
 
 
@@ -286,6 +302,10 @@ class SelectedInverse:
     @property
     def n(self) -> int:
         return int(self.perm.shape[0])
+
+    def kernel_arrays(self) -> tuple[npt.NDArray[Any], ...]:
+        """(start, sn_of, rows_ptr, rows_idx, pan_ptr, values) for :func:`lookup_entry`."""
+        return (self.start, self.sn_of, self.rows_ptr, self.rows_idx, self.pan_ptr, self.values)
 
     @property
     def n_supernodes(self) -> int:

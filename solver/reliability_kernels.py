@@ -1,0 +1,164 @@
+"""Numba kernels of the reliability computation: a_i Q_xx a_i^T from the selected inverse.
+
+Rows are scalar observations with camera-side Jacobian entries ``jac[i, :]`` at columns
+``cols[i, :]`` (-1 = padding) and, when ``point[i] >= 0``, a point Jacobian ``jac_point[i]``.
+For a point k with camera support S (the columns of all rows on k), V_k = sum p a_p^T a_p,
+W_k = sum p a_c^T a_p, and with Q_cc = S^-1 (the reduced camera system):
+
+    Q_pc = -V^-1 W^T Q_cc,     Q_pp = V^-1 + V^-1 W^T Q_cc W V^-1,
+    a Q_xx a^T = a_p V^-1 a_p^T + b Q_cc[S, S] b^T,   b = a_c - a_p V^-1 W^T,
+
+the second form being a sum of two non-negative terms (no cancellation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from numba import njit
+
+from solver.selinv import lookup_entry
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@njit(cache=True)
+def _gather(
+    support: IntArray,
+    iperm: IntArray,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    z: FloatArray,
+) -> FloatArray:
+    ns = support.shape[0]
+    q = np.empty((ns, ns), dtype=np.float64)
+    for a in range(ns):
+        ia = iperm[support[a]]
+        for b in range(a + 1):
+            v = lookup_entry(ia, iperm[support[b]], start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+            if np.isnan(v):
+                raise ValueError("covariance entry outside the factor's pattern")
+            q[a, b] = v
+            q[b, a] = v
+    return q
+
+
+@njit(cache=True)
+def point_pass(
+    point_ptr: IntArray,
+    point_rows: IntArray,
+    cols: IntArray,
+    jac: FloatArray,
+    jac_point: FloatArray,
+    weight: FloatArray,
+    n_camera: int,
+    iperm: IntArray,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    z: FloatArray,
+    aqa: FloatArray,
+    qpp: FloatArray,
+) -> None:
+    """a Q a^T of every row on a point (into ``aqa``) and Q_pp per point (into ``qpp``)."""
+    mark = np.full(n_camera, -1, dtype=np.int64)
+    loc = np.empty(n_camera, dtype=np.int64)
+    buf = np.empty(n_camera, dtype=np.int64)
+    width = cols.shape[1]
+    for k in range(point_ptr.shape[0] - 1):
+        rows = point_rows[point_ptr[k] : point_ptr[k + 1]]
+        if rows.shape[0] == 0:
+            continue
+        ns = 0
+        for i in rows:
+            for t in range(width):
+                c = cols[i, t]
+                if c >= 0 and mark[c] != k:
+                    mark[c] = k
+                    buf[ns] = c
+                    ns += 1
+        support = np.sort(buf[:ns])
+        for a in range(ns):
+            loc[support[a]] = a
+        v = np.zeros((3, 3))
+        w = np.zeros((ns, 3))
+        for i in rows:
+            ap = jac_point[i]
+            v += weight[i] * np.outer(ap, ap)
+            for t in range(width):
+                c = cols[i, t]
+                if c >= 0:
+                    w[loc[c]] += weight[i] * jac[i, t] * ap
+        for d in range(3):
+            if v[d, d] == 0.0:
+                v[d, d] = 1.0  # a fixed component: no unknown, no covariance
+        vinv = np.linalg.inv(v)
+        qss = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        wv = w @ vinv
+        h = qss @ wv
+        qpp[k] = vinv + wv.T @ h
+        for i in rows:
+            ap = np.ascontiguousarray(jac_point[i])
+            b = -(wv @ ap)
+            for t in range(width):
+                c = cols[i, t]
+                if c >= 0:
+                    b[loc[c]] += jac[i, t]
+            aqa[i] = ap @ (vinv @ ap) + b @ (qss @ b)
+
+
+@njit(cache=True)
+def camera_pass(
+    rows: IntArray,
+    cols: IntArray,
+    jac: FloatArray,
+    iperm: IntArray,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    z: FloatArray,
+    aqa: FloatArray,
+) -> None:
+    """a Q_cc a^T for rows without a point (GNSS, IMU, ...)."""
+    width = cols.shape[1]
+    for i in rows:
+        m = 0
+        for t in range(width):
+            if cols[i, t] >= 0:
+                m += 1
+        support = np.empty(m, dtype=np.int64)
+        a = np.empty(m)
+        m = 0
+        for t in range(width):
+            if cols[i, t] >= 0:
+                support[m] = cols[i, t]
+                a[m] = jac[i, t]
+                m += 1
+        q = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        aqa[i] = a @ (q @ a)
+
+
+@njit(cache=True)
+def camera_diagonal(
+    iperm: IntArray,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    z: FloatArray,
+) -> FloatArray:
+    """diag(Q_cc) in the original order."""
+    out = np.empty(iperm.shape[0])
+    for c in range(iperm.shape[0]):
+        out[c] = lookup_entry(iperm[c], iperm[c], start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+    return out
