@@ -12,7 +12,7 @@ becomes max(10 lambda, 1e-4) (the diagonals of U and V multiplied by 1 + lambda)
 step is recomputed from the same linearization, up to 12 times.
 
 Convergence: the iteration stops when the largest correction, in units of its conditional
-standard deviation, max_i |dx_i| sqrt(N_ii), is below ``config.tolerance`` (default 1e-6),
+standard deviation, max_i |dx_i| sqrt(N_ii), is below ``config.tolerance`` (default 1e-3),
 or when the cost changes by less than 1e-14 relative (nothing left to gain at machine
 precision). Otherwise after ``config.max_iterations`` (the result says ``converged=False``).
 """
@@ -83,10 +83,9 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
                                 lambda c: prep.layout.camera_side_name(c, block.photo_ids))
     clock.add("setup", t)
     history: list[IterationRecord] = []
-    converged, damping, last = False, 0.0, None
+    converged, damping = False, 0.0
     for it in range(1, cfg.max_iterations + 1):
         step = _iterate(builder, factor, lin, state, damping, clock, first=it == 1)
-        last = step.reduction
         history.append(IterationRecord(it, step.cost, _sigma0(step.cost, redundancy),
                                        step.normalized, step.norm, step.damping, step.trials))
         state = step.state
@@ -98,10 +97,16 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
         t = time.perf_counter()
         lin = builder.linearize(state)
         clock.add("jacobian", t)
-    assert last is not None
     if cfg.free_network:
         state = to_inner_constraints(state, prep.state.xyz, prep.layout.point_active)
-    normal = NormalSystem(prep.layout, prep.obs, builder, lin, last, factor)
+    final = state
+
+    def normal() -> NormalSystem:
+        final_lin = builder.linearize(final)
+        red = reduce(builder, final_lin, 0.0)
+        factor.factorize(builder.pattern.matrix(red.s_data))
+        return NormalSystem(prep.layout, prep.obs, builder, final_lin, red, factor)
+
     return build_result(block, prep, builder, state, normal, history, converged, redundancy,
                         clock.phases, time.perf_counter() - clock.start)
 

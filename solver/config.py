@@ -5,7 +5,7 @@ A TOML file (or any mapping) becomes an :class:`AdjustmentConfig` through
 :class:`solver.errors.ConfigError`. Example::
 
     max_iterations = 30
-    tolerance = 1e-6
+    tolerance = 1e-3
     free_network = false
 
     [self_calibration]              # default for every camera
@@ -179,7 +179,7 @@ class AdjustmentConfig:
     control: ControlConfig = field(default_factory=ControlConfig)
     free_network: bool = False
     max_iterations: int = 30
-    tolerance: float = 1e-6
+    tolerance: float = 1e-3
 
     def self_calibration_of(self, camera: str) -> SelfCalibrationConfig:
         return dict(self.camera_self_calibration).get(camera, self.self_calibration)
@@ -198,7 +198,7 @@ class AdjustmentConfig:
             for name, c in sorted(cameras.items())
         )
         max_it = data.get("max_iterations", 30)
-        tol = data.get("tolerance", 1e-6)
+        tol = data.get("tolerance", 1e-3)
         if not isinstance(max_it, int) or isinstance(max_it, bool) or max_it < 1:
             raise ConfigError(f"max_iterations must be a positive integer, got {max_it!r}")
         if not isinstance(tol, int | float) or isinstance(tol, bool) or not tol > 0:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from solver.block import Block, FloatArray
@@ -30,8 +32,9 @@ UNITS = {"image": ("um", 1e3), "control": ("m", 1.0), "gnss": ("m", 1.0),
 
 
 def build_result(block: Block, prep: Prepared, builder: ReducedSystemBuilder, state: State,
-                 normal: NormalSystem, history: list[IterationRecord], converged: bool,
-                 redundancy: int, phases: dict[str, float], total: float) -> AdjustmentResult:
+                 normal: Callable[[], NormalSystem], history: list[IterationRecord],
+                 converged: bool, redundancy: int, phases: dict[str, float],
+                 total: float) -> AdjustmentResult:
     """Assemble the result: back to the block CRS, residuals, groups, check points."""
     lay = prep.layout
     res = _residuals(block, prep, state)
@@ -60,9 +63,9 @@ def build_result(block: Block, prep: Prepared, builder: ReducedSystemBuilder, st
         groups=_groups(block, prep, res),
         timings=PhaseTimings(total=total, **phases),
         warnings=tuple(msgs),
-        normal=normal,
         state=state,
         frame=prep.frame,
+        normal_factory=normal,
     )
 
 

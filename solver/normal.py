@@ -38,7 +38,7 @@ from solver.model import (
     imu_residuals,
 )
 from solver.params import ParameterLayout
-from solver.sparse_pattern import SymmetricPattern
+from solver.sparse_pattern import BlockFamily, SymmetricPattern
 
 
 @dataclass(frozen=True)
@@ -148,21 +148,26 @@ class ReducedSystemBuilder:
         cam_ap = self.layout.camera_side(self.layout.ap_index)
         return self._cols(cam_ap[camera]) if self.n_ap else np.zeros((len(camera), 0), np.int64)
 
-    def _families(self) -> list[tuple[IntArray, IntArray]]:
-        lay, img, st = self.layout, self.obs.image, self.structure
+    def _families(self) -> list[BlockFamily]:
+        lay, img, st, o = self.layout, self.obs.image, self.structure, self.obs
         photos = np.arange(lay.n_photos)
         eo = self._cols(lay.eo_columns(photos))
         photo_cam = self._photo_camera()
         cams = np.arange(len(lay.ap_index))
+        ap_cam = self._ap_cols(cams)
+        kg_cam, kg_photo = st.group_camera[st.kg_group], img.photo[st.kg_obs]
+        pa, pb = img.photo[st.pair_a], img.photo[st.pair_b]
+        gnss, imu = self._cols(o.gnss.columns), self._cols(o.imu.columns)
+        ga, gb = st.group_camera[st.gg_a], st.group_camera[st.gg_b]
         return [
-            (eo, eo),
-            (self._ap_cols(photo_cam), eo),
-            (self._ap_cols(cams), self._ap_cols(cams)),
-            (self._cols(self.obs.gnss.columns), self._cols(self.obs.gnss.columns)),
-            (self._cols(self.obs.imu.columns), self._cols(self.obs.imu.columns)),
-            (eo[img.photo[st.pair_a]], eo[img.photo[st.pair_b]]),
-            (self._ap_cols(st.group_camera[st.kg_group]), eo[img.photo[st.kg_obs]]),
-            (self._ap_cols(st.group_camera[st.gg_a]), self._ap_cols(st.group_camera[st.gg_b])),
+            BlockFamily(eo, eo, photos, photos),
+            BlockFamily(ap_cam[photo_cam], eo, photo_cam, photos),
+            BlockFamily(ap_cam, ap_cam, cams, cams),
+            BlockFamily(gnss, gnss, np.arange(len(gnss)), np.arange(len(gnss))),
+            BlockFamily(imu, imu, np.arange(len(imu)), np.arange(len(imu))),
+            BlockFamily(eo[pa], eo[pb], pa, pb),
+            BlockFamily(ap_cam[kg_cam], eo[kg_photo], kg_cam, kg_photo),
+            BlockFamily(ap_cam[ga], ap_cam[gb], ga, gb),
         ]
 
     def _photo_camera(self) -> IntArray:

@@ -16,7 +16,9 @@ Statistics (Gauss-Markov model l + v = A x, P = diag(1 / sigma_i^2), sigma0 a pr
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -103,8 +105,9 @@ class Residuals:
 class NormalSystem:
     """The final linearized system, kept for precision and reliability.
 
-    It is the linearization at the last iterate (whose correction was below the
-    tolerance), undamped. With A the Jacobian, P the weights (``observations.*.weight``)::
+    It is the undamped linearization at the adjusted values (the residuals in
+    ``linearization`` are the final ones), factored with the adjustment's CHOLMOD analysis.
+    With A the Jacobian, P the weights (``observations.*.weight``)::
 
         N = [[U, W], [W^T, V]],  S = U - W V^-1 W^T  (the reduced camera system)
         Q_cc = S^-1                                  (camera-side block of Q_xx = N^-1)
@@ -143,7 +146,8 @@ class AdjustmentResult:
     omega, phi, kappa [rad]; ``point_xyz`` (m, 3), NaN for points not adjusted
     (``point_adjusted``). ``global_values`` in the order of ``global_names`` (additional
     parameters in :mod:`solver.selfcal` units, lever arm m, shift m, drift m/s, boresight
-    rad). ``state`` holds the local-frame solution, ``frame`` the local frame.
+    rad). ``state`` holds the local-frame solution, ``frame`` the local frame;
+    :attr:`normal` the final normal equations for precision and reliability.
     """
 
     photo_ids: tuple[str, ...]
@@ -165,9 +169,15 @@ class AdjustmentResult:
     groups: tuple[GroupStatistics, ...]
     timings: PhaseTimings
     warnings: tuple[str, ...]
-    normal: NormalSystem
     state: State
     frame: LocalFrame
+    normal_factory: Callable[[], NormalSystem] = field(repr=False, compare=False)
+
+    @cached_property
+    def normal(self) -> NormalSystem:
+        """The final linearized system (built on first access: one more linearization and
+        factorization, reusing the symbolic analysis)."""
+        return self.normal_factory()
 
     def summary(self) -> dict[str, Any]:
         """The JSON summary documented in ``docs/adjust-json.md``."""
