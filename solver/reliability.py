@@ -56,7 +56,8 @@ class LinearizedObservations:
     solution (None for a design-only prediction); ``group`` (n,) index into ``groups``;
     ``component`` (n,) 0/1/2 (x/y/z or omega/phi/kappa); ``unit`` (n,) the measurement the
     row belongs to; ``photo`` (n,) its photo (-1: none); ``active`` (n,) False for rows
-    rejected (left out of the adjustment, still carried for reporting).
+    rejected (left out of the adjustment, still carried for reporting); ``source_row`` (n,)
+    the row in the block's observation array of the row's kind (-1: unknown).
     ``camera_centre`` (n_camera,): 0/1/2 for the X0/Y0/Z0 column of a photo, else -1;
     ``camera_photo`` (n_camera,): the photo of an EO column, else -1.
     """
@@ -77,10 +78,13 @@ class LinearizedObservations:
     camera_centre: IntArray
     camera_photo: IntArray
     active: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    source_row: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def __post_init__(self) -> None:
         if self.active.shape[0] != self.n_rows:
             object.__setattr__(self, "active", np.ones(self.n_rows, dtype=bool))
+        if self.source_row.shape[0] != self.n_rows:
+            object.__setattr__(self, "source_row", np.full(self.n_rows, -1, dtype=np.int64))
 
     @property
     def n_rows(self) -> int:
@@ -189,8 +193,8 @@ def cofactors(obs: LinearizedObservations, factor: Any | None = None) -> Cofacto
                     np.ascontiguousarray(obs.jac_point, dtype=np.float64), weight,
                     obs.n_camera, sel.inverse_perm, st, sn, rp, ri, pp, z, aqa, qpp)
     others = np.flatnonzero(obs.point < 0)
-    kern.camera_pass(others.astype(np.int64), cols, jac, sel.inverse_perm, st, sn, rp, ri, pp, z,
-                     aqa)
+    kern.camera_pass(others.astype(np.int64), cols, jac, obs.active, sel.inverse_perm, st, sn, rp,
+                     ri, pp, z, aqa)
     _rejected_rows(obs, sel, qpp, aqa)
     diag = kern.camera_diagonal(sel.inverse_perm, st, sn, rp, ri, pp, z)
     return Cofactors(factor, sel, diag, qpp, aqa)

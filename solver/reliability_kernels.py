@@ -1,7 +1,8 @@
 """Numba kernels of the reliability computation: a_i Q_xx a_i^T from the selected inverse.
 
 Rows are scalar observations with camera-side Jacobian entries ``jac[i, :]`` at columns
-``cols[i, :]`` (-1 = padding) and, when ``point[i] >= 0``, a point Jacobian ``jac_point[i]``.
+``cols[i, :]`` (-1 = padding; zero entries are skipped, so a pattern without them serves)
+and, when ``point[i] >= 0``, a point Jacobian ``jac_point[i]``.
 For a point k with camera support S (the columns of all rows on k), V_k = sum p a_p^T a_p,
 W_k = sum p a_c^T a_p, and with Q_cc = S^-1 (the reduced camera system):
 
@@ -34,14 +35,16 @@ def _gather(
     rows_idx: IntArray,
     pan_ptr: IntArray,
     z: FloatArray,
+    strict: bool,
 ) -> FloatArray:
+    """Q_cc[support, support]; outside the pattern: error when ``strict``, else NaN."""
     ns = support.shape[0]
     q = np.empty((ns, ns), dtype=np.float64)
     for a in range(ns):
         ia = iperm[support[a]]
         for b in range(a + 1):
             v = lookup_entry(ia, iperm[support[b]], start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
-            if np.isnan(v):
+            if strict and np.isnan(v):
                 raise ValueError("covariance entry outside the factor's pattern")
             q[a, b] = v
             q[b, a] = v
@@ -80,7 +83,7 @@ def point_pass(
         for i in rows:
             for t in range(width):
                 c = cols[i, t]
-                if c >= 0 and mark[c] != k:
+                if c >= 0 and jac[i, t] != 0.0 and mark[c] != k:
                     mark[c] = k
                     buf[ns] = c
                     ns += 1
@@ -94,13 +97,13 @@ def point_pass(
             v += weight[i] * np.outer(ap, ap)
             for t in range(width):
                 c = cols[i, t]
-                if c >= 0:
+                if c >= 0 and jac[i, t] != 0.0:
                     w[loc[c]] += weight[i] * jac[i, t] * ap
         for d in range(3):
             if v[d, d] == 0.0:
                 v[d, d] = 1.0  # a fixed component: no unknown, no covariance
         vinv = np.linalg.inv(v)
-        qss = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        qss = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z, True)
         wv = w @ vinv
         h = qss @ wv
         qpp[k] = vinv + wv.T @ h
@@ -109,7 +112,7 @@ def point_pass(
             b = -(wv @ ap)
             for t in range(width):
                 c = cols[i, t]
-                if c >= 0:
+                if c >= 0 and jac[i, t] != 0.0:
                     b[loc[c]] += jac[i, t]
             aqa[i] = ap @ (vinv @ ap) + b @ (qss @ b)
 
@@ -119,6 +122,7 @@ def camera_pass(
     rows: IntArray,
     cols: IntArray,
     jac: FloatArray,
+    active: BoolArray,
     iperm: IntArray,
     start: IntArray,
     sn_of: IntArray,
@@ -128,22 +132,23 @@ def camera_pass(
     z: FloatArray,
     aqa: FloatArray,
 ) -> None:
-    """a Q_cc a^T for rows without a point (GNSS, IMU, ...)."""
+    """a Q_cc a^T for rows without a point (GNSS, IMU, ...); NaN for an inactive row whose
+    columns are no longer coupled in the factor."""
     width = cols.shape[1]
     for i in rows:
         m = 0
         for t in range(width):
-            if cols[i, t] >= 0:
+            if cols[i, t] >= 0 and jac[i, t] != 0.0:
                 m += 1
         support = np.empty(m, dtype=np.int64)
         a = np.empty(m)
         m = 0
         for t in range(width):
-            if cols[i, t] >= 0:
+            if cols[i, t] >= 0 and jac[i, t] != 0.0:
                 support[m] = cols[i, t]
                 a[m] = jac[i, t]
                 m += 1
-        q = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        q = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z, active[i])
         aqa[i] = a @ (q @ a)
 
 

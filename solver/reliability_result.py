@@ -42,7 +42,10 @@ class TestSettings:
     fair: float = 0.25
 
 
-def reliability_class(r: float, settings: TestSettings = TestSettings()) -> str:
+DEFAULT_SETTINGS = TestSettings()
+
+
+def reliability_class(r: float, settings: TestSettings = DEFAULT_SETTINGS) -> str:
     """"good" (r >= 0.50), "fair" (0.25 <= r < 0.50) or "insufficient" (r < 0.25)."""
     if not np.isfinite(r):
         return "none"
@@ -217,7 +220,7 @@ def group_statistics(
 def analyze(
     obs: LinearizedObservations,
     factor: object | None = None,
-    settings: TestSettings = TestSettings(),
+    settings: TestSettings = DEFAULT_SETTINGS,
     rejected_round: IntArray | None = None,
     verified: FloatArray | None = None,
     external: bool = False,

@@ -174,3 +174,15 @@ def dense_reference(obs: LinearizedObservations) -> dict[str, FloatArray]:
     aqa = np.einsum("ij,jk,ik->i", a, q, a)
     r = 1.0 - p * aqa
     return {"r": r, "q_diag": np.diag(q), "u": np.array(int((~unused).sum())), "aqa": aqa}
+
+
+def linear_adjuster(obs: LinearizedObservations, errors: FloatArray):  # type: ignore[no-untyped-def]
+    """``adjust(scale, active)`` for :mod:`solver.vce` on a linear model with l = errors."""
+    base = obs.sigma.copy()
+
+    def adjust(scale: FloatArray, active: np.ndarray | None):  # type: ignore[no-untyped-def]
+        act = np.ones(obs.n_rows, bool) if active is None or active.size == 0 else active
+        o = replace(obs, sigma=base * np.asarray(scale)[obs.group], active=act)
+        return adjust_linear(o, errors), None
+
+    return adjust

@@ -1,0 +1,144 @@
+"""Iterative data snooping (Baarda) and Pope's tau test.
+
+Each round: w_i = v_i / (sigma_i sqrt(r_i)) for every testable active row (r_i >= 0.01;
+rows below are *untestable*, reported, never tested); the measurement (``unit``: both
+coordinates of an image point, the three components of a GNSS centre, ...) holding the
+largest |w| above the critical value (3.29 for alpha0 = 0.1 %) is rejected and the block
+re-adjusted; repeat until no |w| exceeds it. With ``tau=True`` the statistic is Pope's
+tau_i = w_i / s0 (sigma0 estimated), compared with the tau critical value for n - u degrees
+of freedom. With ``multiple=True`` a round rejects, from the largest |w| down, every
+measurement above the critical value that shares no photo and no object point with one
+already rejected in that round (faster for large blocks; documented as such in the
+results). A tie point left with fewer than two image measurements is taken out with the
+rejection (``dropped``). Rejected rows keep their residual and record their round.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from solver.reliability import BoolArray, IntArray, LinearizedObservations
+from solver.reliability_result import (
+    DEFAULT_SETTINGS,
+    ReliabilityResult,
+    TestSettings,
+    analyze,
+    tau_critical,
+)
+
+Rejector = Callable[[BoolArray], tuple[LinearizedObservations, Any | None]]
+"""``adjust(active)``; an empty ``active`` means all rows."""
+
+
+@dataclass(frozen=True)
+class SnoopingRound:
+    """``rejected`` rows (with their units) rejected in this round, their largest |w| or
+    |tau| ``statistic``, the ``critical`` value used, rows ``dropped`` with them."""
+
+    round: int
+    rejected: IntArray
+    statistic: float
+    critical: float
+    dropped: IntArray
+
+
+@dataclass(frozen=True, eq=False)
+class SnoopingResult:
+    """``rejected_round`` (n,): the round in which each row fell, -1 if kept; ``rounds`` the
+    history; ``observations``/``result`` of the final adjustment; ``multiple`` and ``tau``
+    say how the test ran."""
+
+    rejected_round: IntArray
+    rounds: tuple[SnoopingRound, ...]
+    observations: LinearizedObservations
+    factor: Any | None
+    result: ReliabilityResult
+    multiple: bool
+    tau: bool
+
+
+def _statistic(result: ReliabilityResult, tau: bool) -> tuple[np.ndarray, float]:
+    st = result.observations
+    if tau:
+        return np.abs(st.tau_test), tau_critical(result.redundancy, result.settings.alpha0)
+    return np.abs(st.w_test), result.settings.critical_w
+
+
+def _pick(obs: LinearizedObservations, stat: np.ndarray, crit: float, multiple: bool
+          ) -> IntArray:
+    """Units to reject: the worst, or (``multiple``) all above crit not sharing photo/point."""
+    cand = np.flatnonzero(np.nan_to_num(stat, nan=0.0) > crit)
+    cand = cand[np.argsort(-stat[cand], kind="stable")]
+    chosen: list[int] = []
+    photos: set[int] = set()
+    points: set[int] = set()
+    seen: set[int] = set()
+    for i in cand:
+        u = int(obs.unit[i])
+        if u in seen:
+            continue
+        rows = np.flatnonzero(obs.unit == u)
+        ph = {int(x) for x in obs.photo[rows] if x >= 0}
+        pt = {int(x) for x in obs.point[rows] if x >= 0}
+        if chosen and (ph & photos or pt & points):
+            continue
+        chosen.append(u)
+        seen.add(u)
+        photos |= ph
+        points |= pt
+        if not multiple:
+            break
+    return np.flatnonzero(np.isin(obs.unit, chosen))
+
+
+def orphaned_rows(obs: LinearizedObservations, active: BoolArray) -> IntArray:
+    """Active image rows of tie points left with fewer than two active image units and no
+    control observation (the point would be undetermined)."""
+    kind = obs.kind
+    img = (kind == 0) & active & (obs.point >= 0)
+    units = np.unique(np.c_[obs.point[img], obs.unit[img]], axis=0)
+    rays = np.bincount(units[:, 0], minlength=obs.n_points) if len(units) else np.zeros(
+        obs.n_points, np.int64)
+    ctl = np.zeros(obs.n_points, bool)
+    ctl[obs.point[(kind == 1) & active]] = True
+    weak = (rays < 2) & ~ctl
+    return np.flatnonzero(img & weak[np.maximum(obs.point, 0)])
+
+
+def data_snooping(
+    adjust: Rejector,
+    active: BoolArray | None = None,
+    settings: TestSettings = DEFAULT_SETTINGS,
+    multiple: bool = False,
+    tau: bool = False,
+    max_rounds: int = 10_000,
+    first: tuple[LinearizedObservations, Any | None] | None = None,
+) -> SnoopingResult:
+    """Reject, re-adjust and repeat until no testable |w| (or |tau|) exceeds the critical
+    value. ``adjust(active) -> (observations, factor or None)``; ``first`` may hand in the
+    adjustment of ``active`` already computed."""
+    obs, factor = first if first is not None else adjust(
+        active if active is not None else np.ones(0, bool))
+    act = obs.active.copy() if active is None else active.copy()
+    rounds_of = np.full(obs.n_rows, -1, np.int64)
+    history: list[SnoopingRound] = []
+    result, cof = analyze(obs, factor, settings)
+    for rnd in range(1, max_rounds + 1):
+        stat, crit = _statistic(result, tau)
+        rows = _pick(obs, np.where(act, stat, np.nan), crit, multiple)
+        if rows.size == 0:
+            break
+        act[rows] = False
+        dropped = orphaned_rows(obs, act)
+        act[dropped] = False
+        rounds_of[rows] = rnd
+        rounds_of[dropped] = rnd
+        history.append(SnoopingRound(rnd, rows, float(np.nanmax(stat[rows])), crit, dropped))
+        obs, factor = adjust(act)
+        result, cof = analyze(obs, factor, settings, rejected_round=rounds_of)
+    result, cof = analyze(obs, cof.factor, settings, rejected_round=rounds_of)
+    return SnoopingResult(rounds_of, tuple(history), obs, cof.factor, result, multiple, tau)
