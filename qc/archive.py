@@ -92,7 +92,7 @@ def footprint(block: BlockFile) -> bytes | None:
     xy += [(p.x, p.y) for p in block.points if p.x is not None and p.y is not None]
     if len(xy) < 3:
         return None
-    hull = shapely.MultiPoint(xy).convex_hull
+    hull = shapely.convex_hull(shapely.multipoints(np.array(xy, dtype=float)))
     if not isinstance(hull, shapely.Polygon):
         return None
     return bytes(shapely.to_wkb(shapely.set_srid(hull, block.meta.srid), include_srid=True))
@@ -168,6 +168,23 @@ def _point_names(block: BlockFile) -> list[str]:
     return list(names)
 
 
+def new_partition(conn: psycopg.Connection, table: str, key: int) -> str:
+    """A bare table shaped like partitioned ``table`` for the rows of ``key`` (no indexes yet)."""
+    name = f"{table}_b{key}"
+    conn.execute(f"CREATE TABLE atqc.{name} (LIKE atqc.{table} INCLUDING DEFAULTS "
+                 "INCLUDING CONSTRAINTS)")
+    conn.execute(f"ALTER TABLE atqc.{name} ADD CONSTRAINT {name}_key CHECK (block_id = {key})")
+    return name
+
+
+def attach_partition(conn: psycopg.Connection, table: str, key: int) -> None:
+    """Attach the loaded partition: builds its indexes and checks its foreign keys, in bulk."""
+    name = f"{table}_b{key}"
+    conn.execute(f"ALTER TABLE atqc.{table} ATTACH PARTITION atqc.{name} FOR VALUES IN ({key})")
+    conn.execute(f"CREATE TRIGGER {name}_no_truncate BEFORE TRUNCATE ON atqc.{name} "
+                 "FOR EACH STATEMENT EXECUTE FUNCTION atqc.forbid_archive_change()")
+
+
 def copy_rows(conn: psycopg.Connection, table: str, columns: Sequence[str],
               types: Sequence[str], rows: Iterable[Sequence[Any]]) -> None:
     """Binary COPY of ``rows`` into ``atqc.table``."""
@@ -224,17 +241,21 @@ def _copy_points(conn: psycopg.Connection, block: BlockFile, ids: _Ids) -> None:
     rows = ((ids.point[n], ids.block, n, kind.get(n, "tie"),
              *(approx.get(n) or (None, None, None)), g)
             for n, g in zip(names, geoms, strict=True))
-    copy_rows(conn, "object_point", ("id", "block_id", "name", "kind", "x", "y", "z", "geom"),
+    partition = new_partition(conn, "object_point", ids.block)
+    copy_rows(conn, partition, ("id", "block_id", "name", "kind", "x", "y", "z", "geom"),
               [INT8, INT8, "text", "text", FLOAT8, FLOAT8, FLOAT8, GEOM], rows)
+    attach_partition(conn, "object_point", ids.block)
 
 
 def _copy_measurements(conn: psycopg.Connection, block: BlockFile, ids: _Ids) -> None:
     b, photo, point, group = ids.block, ids.photo, ids.point, ids.group
-    copy_rows(conn, "image_measurement",
+    partition = new_partition(conn, "image_measurement", b)
+    copy_rows(conn, partition,
               ("block_id", "photo_id", "point_id", "group_id", "x_delivered", "y_delivered",
                "x_mm", "y_mm", "sigma"), [INT8] * 4 + [FLOAT8] * 5,
               ((b, photo[r.photo], point[r.point], group[r.group], r.x, r.y, r.x_mm, r.y_mm,
                 r.sigma) for r in block.image_points))
+    attach_partition(conn, "image_measurement", b)
     copy_rows(conn, "control_measurement",
               ("block_id", "point_id", "group_id", "use", "x", "y", "z", "sigma_x", "sigma_y",
                "sigma_z"), [INT8, INT8, INT8, "text"] + [FLOAT8] * 6,

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+from typing import Any
 
 from alembic import command
 from alembic.config import Config
 
+SCHEMA = "atqc"
+PARTITION = re.compile(r"\w+_b\d+")
+"""Per-block partitions, created by imports rather than by migrations."""
 MIGRATIONS = Path(__file__).resolve().parent.parent / "db" / "migrations"
 
 
@@ -48,3 +53,34 @@ def head() -> str:
     rev = ScriptDirectory.from_config(alembic_config("postgresql://")).get_current_head()
     assert rev is not None
     return rev
+
+
+def include_object(obj: Any, name: str | None, type_: str, reflected: bool,
+                   compare_to: Any) -> bool:
+    """Alembic's filter: only schema ``atqc``, with GeoAlchemy2's spatial rules."""
+    from geoalchemy2 import alembic_helpers
+
+    if type_ == "table" and (getattr(obj, "schema", None) not in (SCHEMA, None)
+                             or name == "spatial_ref_sys"
+                             or (reflected and PARTITION.fullmatch(name or ""))):
+        return False
+    return bool(alembic_helpers.include_object(obj, name, type_, reflected, compare_to))
+
+
+def drift(url: str) -> list[Any]:
+    """Differences between the models and the database at ``url`` (empty when none)."""
+    from alembic.autogenerate import compare_metadata
+    from alembic.runtime.migration import MigrationContext
+    from sqlalchemy import create_engine
+
+    from qc.models import Base
+
+    engine = create_engine(url)
+    with engine.connect() as conn:
+        ctx = MigrationContext.configure(conn, opts={
+            "include_schemas": True, "include_object": include_object,
+            "version_table_schema": SCHEMA, "compare_type": True,
+        })
+        diff = list(compare_metadata(ctx, Base.metadata))
+    engine.dispose()
+    return diff

@@ -23,6 +23,7 @@ from sqlalchemy import (
     Date,
     Double,
     ForeignKey,
+    ForeignKeyConstraint,
     Index,
     Integer,
     MetaData,
@@ -43,7 +44,7 @@ class Base(DeclarativeBase):
             "ix": "ix_%(table_name)s_%(column_0_N_name)s",
             "uq": "uq_%(table_name)s_%(column_0_N_name)s",
             "ck": "ck_%(table_name)s_%(constraint_name)s",
-            "fk": "fk_%(table_name)s_%(column_0_name)s",
+            "fk": "fk_%(table_name)s_%(column_0_N_name)s",
             "pk": "pk_%(table_name)s",
         },
     )
@@ -179,6 +180,7 @@ class ObservationGroup(Base):
     __tablename__ = "observation_group"
     __table_args__ = (
         UniqueConstraint("block_id", "name"),
+        UniqueConstraint("block_id", "id"),
         CheckConstraint("kind IN ('image', 'control', 'gnss', 'imu')", name="kind_known"),
         *_positive("sigma", "sigma_horizontal", "sigma_vertical"),
     )
@@ -193,7 +195,7 @@ class ObservationGroup(Base):
 
 class Photo(Base):
     __tablename__ = "photo"
-    __table_args__ = (UniqueConstraint("block_id", "name"),
+    __table_args__ = (UniqueConstraint("block_id", "name"), UniqueConstraint("block_id", "id"),
                       Index("ix_photo_centre", "centre", postgresql_using="gist"))
     id: Mapped[int] = _pk()
     block_id: Mapped[int] = _block_fk()
@@ -215,14 +217,17 @@ class Photo(Base):
 
 
 class ObjectPoint(Base):
+    """A tie, control or check point; partitioned by block like :class:`ImageMeasurement`."""
+
     __tablename__ = "object_point"
     __table_args__ = (
         UniqueConstraint("block_id", "name"),
         CheckConstraint("kind IN ('tie', 'control', 'check')", name="kind_known"),
         Index("ix_object_point_geom", "geom", postgresql_using="gist"),
+        {"postgresql_partition_by": "LIST (block_id)"},
     )
-    id: Mapped[int] = _pk()
-    block_id: Mapped[int] = _block_fk()
+    block_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("block.id"), primary_key=True)
+    id: Mapped[int] = mapped_column(BigInteger, primary_key=True, autoincrement=True)
     name: Mapped[str] = mapped_column(Text)
     kind: Mapped[str] = mapped_column(Text)
     x: Mapped[float | None] = mapped_column(Double)
@@ -232,15 +237,30 @@ class ObjectPoint(Base):
 
 
 class ImageMeasurement(Base):
-    """Image coordinates of one point in one photo: as delivered and in mm."""
+    """Image coordinates of one point in one photo: as delivered and in mm.
+
+    Partitioned by block: each import loads its block's rows into a table of their own
+    (``image_measurement_b<block id>``) and attaches it, so indexes are built and foreign keys
+    checked once per block, after the bulk load.
+    """
 
     __tablename__ = "image_measurement"
-    __table_args__ = (UniqueConstraint("photo_id", "point_id"), *_positive("sigma"))
-    id: Mapped[int] = _pk()
-    block_id: Mapped[int] = _block_fk()
-    photo_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("photo.id"))
-    point_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("object_point.id"), index=True)
-    group_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("observation_group.id"))
+    __table_args__ = (
+        UniqueConstraint("block_id", "photo_id", "point_id"),
+        ForeignKeyConstraint(["block_id", "photo_id"], ["photo.block_id", "photo.id"]),
+        ForeignKeyConstraint(["block_id", "point_id"],
+                             ["object_point.block_id", "object_point.id"]),
+        ForeignKeyConstraint(["block_id", "group_id"],
+                             ["observation_group.block_id", "observation_group.id"]),
+        Index("ix_image_measurement_block_id_point_id", "block_id", "point_id"),
+        *_positive("sigma"),
+        {"postgresql_partition_by": "LIST (block_id)"},
+    )
+    block_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("block.id"), primary_key=True)
+    id: Mapped[int] = mapped_column(BigInteger, primary_key=True, autoincrement=True)
+    photo_id: Mapped[int] = mapped_column(BigInteger)
+    point_id: Mapped[int] = mapped_column(BigInteger)
+    group_id: Mapped[int] = mapped_column(BigInteger)
     x_delivered: Mapped[float] = mapped_column(Double)
     y_delivered: Mapped[float] = mapped_column(Double)
     x_mm: Mapped[float] = mapped_column(Double)
@@ -258,11 +278,13 @@ class ControlMeasurement(Base):
         CheckConstraint("use = 'vertical' OR (x IS NOT NULL AND y IS NOT NULL)",
                         name="horizontal_given"),
         CheckConstraint("use = 'horizontal' OR z IS NOT NULL", name="height_given"),
+        ForeignKeyConstraint(["block_id", "point_id"],
+                             ["object_point.block_id", "object_point.id"]),
         *_positive("sigma_x", "sigma_y", "sigma_z"),
     )
     id: Mapped[int] = _pk()
     block_id: Mapped[int] = _block_fk()
-    point_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("object_point.id"))
+    point_id: Mapped[int] = mapped_column(BigInteger)
     group_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("observation_group.id"))
     use: Mapped[str] = mapped_column(Text)
     x: Mapped[float | None] = mapped_column(Double)

@@ -6,18 +6,11 @@ from alembic import context
 from geoalchemy2 import alembic_helpers
 from sqlalchemy import create_engine, pool, text
 
+from qc.migrate import include_object
 from qc.models import SCHEMA, Base
 
 config = context.config
 target_metadata = Base.metadata
-
-
-def include_object(obj, name, type_, reflected, compare_to):  # type: ignore[no-untyped-def]
-    if type_ == "table" and getattr(obj, "schema", None) not in (SCHEMA, None):
-        return False
-    if type_ == "table" and name == "spatial_ref_sys":
-        return False
-    return bool(alembic_helpers.include_object(obj, name, type_, reflected, compare_to))
 
 
 def run_migrations_offline() -> None:

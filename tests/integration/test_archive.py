@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,13 @@ import pytest
 from qc import actions
 from qc.archive import archive_block
 from qc.db import connect
-from qc.errors import AlreadyArchivedError, DuplicateBlockError, FormatError, ImmutableError
+from qc.errors import (
+    AlreadyArchivedError,
+    DatabaseError,
+    DuplicateBlockError,
+    FormatError,
+    ImmutableError,
+)
 from qc.exchange.reader import read_block
 from qc.exchange.writer import write_block
 from qc.models import ARCHIVE_TABLES
@@ -154,8 +161,7 @@ def test_a_failing_import_leaves_the_database_unchanged(db_url: str, sample_bloc
     block = read_block(d)
     # a unique constraint fails at the very end of the load (the last COPY)
     bad_gnss = (*block.gnss, block.gnss[0])
-    from dataclasses import replace
-    with pytest.raises(Exception, match="unique|duplicate"), connect(db_url) as c:
+    with pytest.raises(DatabaseError, match=r"unique|duplicate"), connect(db_url) as c:
         archive_block(c, replace(block, gnss=bad_gnss))
     with connect(db_url) as c:
         assert table_counts(c) == before

@@ -2,7 +2,7 @@
 
 Revision ID: 0001
 Revises:
-Create Date: 2026-12-12 16:50:23.605271
+Create Date: 2026-12-12 17:01:59.147576
 """
 
 from __future__ import annotations
@@ -242,8 +242,8 @@ def upgrade() -> None:
     )
     op.create_geospatial_table(
         "object_point",
-        sa.Column("id", sa.BigInteger(), autoincrement=True, nullable=False),
         sa.Column("block_id", sa.BigInteger(), nullable=False),
+        sa.Column("id", sa.BigInteger(), autoincrement=True, nullable=False),
         sa.Column("name", sa.Text(), nullable=False),
         sa.Column("kind", sa.Text(), nullable=False),
         sa.Column("x", sa.Double(), nullable=True),
@@ -266,12 +266,10 @@ def upgrade() -> None:
         sa.ForeignKeyConstraint(
             ["block_id"], ["atqc.block.id"], name=op.f("fk_object_point_block_id")
         ),
-        sa.PrimaryKeyConstraint("id", name=op.f("pk_object_point")),
+        sa.PrimaryKeyConstraint("block_id", "id", name=op.f("pk_object_point")),
         sa.UniqueConstraint("block_id", "name", name=op.f("uq_object_point_block_id_name")),
         schema="atqc",
-    )
-    op.create_index(
-        op.f("ix_object_point_block_id"), "object_point", ["block_id"], unique=False, schema="atqc"
+        postgresql_partition_by="LIST (block_id)",
     )
     op.create_geospatial_index(
         "ix_object_point_geom",
@@ -310,6 +308,7 @@ def upgrade() -> None:
             ["block_id"], ["atqc.block.id"], name=op.f("fk_observation_group_block_id")
         ),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_observation_group")),
+        sa.UniqueConstraint("block_id", "id", name=op.f("uq_observation_group_block_id_id")),
         sa.UniqueConstraint("block_id", "name", name=op.f("uq_observation_group_block_id_name")),
         schema="atqc",
     )
@@ -417,15 +416,17 @@ def upgrade() -> None:
             "sigma_z IS NULL OR sigma_z > 0", name=op.f("ck_control_measurement_sigma_z_positive")
         ),
         sa.ForeignKeyConstraint(
+            ["block_id", "point_id"],
+            ["atqc.object_point.block_id", "atqc.object_point.id"],
+            name=op.f("fk_control_measurement_block_id_point_id"),
+        ),
+        sa.ForeignKeyConstraint(
             ["block_id"], ["atqc.block.id"], name=op.f("fk_control_measurement_block_id")
         ),
         sa.ForeignKeyConstraint(
             ["group_id"],
             ["atqc.observation_group.id"],
             name=op.f("fk_control_measurement_group_id"),
-        ),
-        sa.ForeignKeyConstraint(
-            ["point_id"], ["atqc.object_point.id"], name=op.f("fk_control_measurement_point_id")
         ),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_control_measurement")),
         sa.UniqueConstraint("point_id", name=op.f("uq_control_measurement_point_id")),
@@ -474,6 +475,7 @@ def upgrade() -> None:
         ),
         sa.ForeignKeyConstraint(["strip_id"], ["atqc.strip.id"], name=op.f("fk_photo_strip_id")),
         sa.PrimaryKeyConstraint("id", name=op.f("pk_photo")),
+        sa.UniqueConstraint("block_id", "id", name=op.f("uq_photo_block_id_id")),
         sa.UniqueConstraint("block_id", "name", name=op.f("uq_photo_block_id_name")),
         schema="atqc",
     )
@@ -550,8 +552,8 @@ def upgrade() -> None:
     )
     op.create_table(
         "image_measurement",
-        sa.Column("id", sa.BigInteger(), autoincrement=True, nullable=False),
         sa.Column("block_id", sa.BigInteger(), nullable=False),
+        sa.Column("id", sa.BigInteger(), autoincrement=True, nullable=False),
         sa.Column("photo_id", sa.BigInteger(), nullable=False),
         sa.Column("point_id", sa.BigInteger(), nullable=False),
         sa.Column("group_id", sa.BigInteger(), nullable=False),
@@ -564,34 +566,37 @@ def upgrade() -> None:
             "sigma IS NULL OR sigma > 0", name=op.f("ck_image_measurement_sigma_positive")
         ),
         sa.ForeignKeyConstraint(
+            ["block_id", "group_id"],
+            ["atqc.observation_group.block_id", "atqc.observation_group.id"],
+            name=op.f("fk_image_measurement_block_id_group_id"),
+        ),
+        sa.ForeignKeyConstraint(
+            ["block_id", "photo_id"],
+            ["atqc.photo.block_id", "atqc.photo.id"],
+            name=op.f("fk_image_measurement_block_id_photo_id"),
+        ),
+        sa.ForeignKeyConstraint(
+            ["block_id", "point_id"],
+            ["atqc.object_point.block_id", "atqc.object_point.id"],
+            name=op.f("fk_image_measurement_block_id_point_id"),
+        ),
+        sa.ForeignKeyConstraint(
             ["block_id"], ["atqc.block.id"], name=op.f("fk_image_measurement_block_id")
         ),
-        sa.ForeignKeyConstraint(
-            ["group_id"], ["atqc.observation_group.id"], name=op.f("fk_image_measurement_group_id")
-        ),
-        sa.ForeignKeyConstraint(
-            ["photo_id"], ["atqc.photo.id"], name=op.f("fk_image_measurement_photo_id")
-        ),
-        sa.ForeignKeyConstraint(
-            ["point_id"], ["atqc.object_point.id"], name=op.f("fk_image_measurement_point_id")
-        ),
-        sa.PrimaryKeyConstraint("id", name=op.f("pk_image_measurement")),
+        sa.PrimaryKeyConstraint("block_id", "id", name=op.f("pk_image_measurement")),
         sa.UniqueConstraint(
-            "photo_id", "point_id", name=op.f("uq_image_measurement_photo_id_point_id")
+            "block_id",
+            "photo_id",
+            "point_id",
+            name=op.f("uq_image_measurement_block_id_photo_id_point_id"),
         ),
         schema="atqc",
+        postgresql_partition_by="LIST (block_id)",
     )
     op.create_index(
-        op.f("ix_image_measurement_block_id"),
+        "ix_image_measurement_block_id_point_id",
         "image_measurement",
-        ["block_id"],
-        unique=False,
-        schema="atqc",
-    )
-    op.create_index(
-        op.f("ix_image_measurement_point_id"),
-        "image_measurement",
-        ["point_id"],
+        ["block_id", "point_id"],
         unique=False,
         schema="atqc",
     )
@@ -657,10 +662,7 @@ def downgrade() -> None:
     op.drop_index(op.f("ix_imu_measurement_block_id"), table_name="imu_measurement", schema="atqc")
     op.drop_table("imu_measurement", schema="atqc")
     op.drop_index(
-        op.f("ix_image_measurement_point_id"), table_name="image_measurement", schema="atqc"
-    )
-    op.drop_index(
-        op.f("ix_image_measurement_block_id"), table_name="image_measurement", schema="atqc"
+        "ix_image_measurement_block_id_point_id", table_name="image_measurement", schema="atqc"
     )
     op.drop_table("image_measurement", schema="atqc")
     op.drop_geospatial_index(
@@ -706,7 +708,6 @@ def downgrade() -> None:
         postgresql_using="gist",
         column_name="geom",
     )
-    op.drop_index(op.f("ix_object_point_block_id"), table_name="object_point", schema="atqc")
     op.drop_geospatial_table("object_point", schema="atqc")
     op.drop_index(op.f("ix_gnss_profile_block_id"), table_name="gnss_profile", schema="atqc")
     op.drop_table("gnss_profile", schema="atqc")
