@@ -8,6 +8,7 @@ returns the CHOLMOD factor of the reduced camera system when it is the undamped 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -120,3 +121,20 @@ def camera_factor(normal: NormalSystem) -> Any | None:
     if normal.reduction.damping != 0.0:
         return None
     return normal.factor.factor
+
+
+def split_control_groups(obs: LinearizedObservations) -> LinearizedObservations:
+    """Control groups split into ``<name>.horizontal`` (X, Y) and ``<name>.height`` (Z),
+    the variance components of the method; other groups keep their index."""
+    groups = list(obs.groups)
+    group = obs.group.copy()
+    for k, g in enumerate(obs.groups):
+        if g.kind != "control":
+            continue
+        groups[k] = ObservationGroupSpec(f"{g.name}.horizontal", "control")
+        height = (obs.group == k) & (obs.component == 2)
+        if height.any():
+            groups.append(ObservationGroupSpec(f"{g.name}.height", "control"))
+            group[height] = len(groups) - 1
+    return replace(obs, groups=tuple(groups), group=group)
+
