@@ -1,0 +1,82 @@
+"""The real DBAT Strasbourg block, adjusted from measurements and control only.
+
+DBAT's reference (``result/report.txt``): sigma0 1.1786 (0.589 px) relative to the a-priori
+sigmas 0.5 px (marked points) and 1.0 px (smart points), redundancy 1261 (2392 image
+coordinates + 42 control coordinates - 30 EO - 1143 point coordinates), check-point RMS
+0.421 m (of the 3D differences of points 351 and 410).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SXB = REPO.parent / "shared" / "data" / "dbat-sxb"
+
+pytestmark = [
+    pytest.mark.skipif(not (SXB / "sxb.xml").exists(), reason=f"no DBAT sxb block at {SXB}"),
+    pytest.mark.skipif(importlib.util.find_spec("solver.adjust") is None,
+                       reason="the adjustment core (solver.adjust) is not there yet"),
+    pytest.mark.skipif(importlib.util.find_spec("qc.exchange") is None,
+                       reason="the exchange-format reader (qc.exchange) is not there yet"),
+]
+
+
+def _converter() -> Any:
+    spec = importlib.util.spec_from_file_location("dbat_sxb", REPO / "benchmarks" / "dbat_sxb.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["dbat_sxb"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def adjusted(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    from qc.exchange.convert import to_solver_block
+    from qc.exchange.reader import read_block
+    from solver.adjust import adjust
+    from solver.initial import initial_values
+
+    folder = _converter().convert(SXB, tmp_path_factory.mktemp("sxb"))
+    block = to_solver_block(read_block(folder))
+    assert np.all(np.isnan(block.photo_eo))
+    eo, xyz = initial_values(block)
+    return adjust(dataclasses.replace(block, photo_eo=eo, point_xyz=xyz))
+
+
+def test_redundancy_matches_dbat(adjusted: Any) -> None:
+    assert (adjusted.n_observations, adjusted.n_unknowns) == (2434, 1173)
+    assert adjusted.redundancy == 1261
+    assert adjusted.converged
+
+
+def test_sigma0_matches_dbat(adjusted: Any) -> None:
+    assert adjusted.sigma0 == pytest.approx(1.1786, abs=5e-5)
+    assert adjusted.sigma0 * 0.5 == pytest.approx(0.589299, abs=5e-5)
+
+
+def test_check_points_match_dbat(adjusted: Any) -> None:
+    cp = adjusted.check_points
+    diff = dict(zip(cp.point_ids, cp.differences, strict=True))
+    # DBAT "Diff" rows: adjusted minus given
+    np.testing.assert_allclose(diff["351"], [0.167, 0.008, -0.459], atol=1.5e-3)
+    np.testing.assert_allclose(diff["410"], [0.096, -0.296, 0.136], atol=1.5e-3)
+    rms_3d = np.sqrt(np.mean(np.sum(cp.differences**2, axis=1)))
+    assert rms_3d == pytest.approx(0.421, abs=5e-4)
+
+
+def test_projection_centres_match_dbat(adjusted: Any) -> None:
+    dbat = np.array([[999660.940086, 112368.368648, 1916.563176],
+                     [1000062.186284, 112625.534228, 1916.417372],
+                     [1000077.371177, 112417.544493, 1910.362078],
+                     [1000094.134327, 112202.936957, 1906.983111],
+                     [1000482.579395, 112370.473450, 1937.066185]])
+    np.testing.assert_allclose(adjusted.exterior_orientation[:, :3], dbat, atol=2e-3)
