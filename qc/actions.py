@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,9 +12,12 @@ from qc import cluster, migrate
 from qc.archive import ArchivedBlock, archive_block
 from qc.db import connect
 from qc.errors import AlreadyArchivedError, DatabaseError
+from qc.exchange.convert import from_solver_block
 from qc.exchange.reader import read_block
+from qc.exchange.truth import write_truth
 from qc.exchange.writer import write_block
 from qc.repository import find_block, list_blocks, load_block_file
+from solver.simulate import BlockDesign, SimulatedBlock, simulate
 
 
 def database() -> str:
@@ -92,3 +96,19 @@ def export_block(ref: str, out: Path) -> Path:
 def blocks() -> list[dict[str, Any]]:
     with connect(database()) as conn:
         return list_blocks(conn)
+
+
+def simulate_block(design: BlockDesign, out: Path, name: str | None = None) -> SimulatedBlock:
+    """Simulate a block of ``design`` and write it (exchange format + ``truth/``) to ``out``."""
+    sim = simulate(design)
+    block = dataclasses.replace(sim.block, name=name) if name else sim.block
+    write_block(from_solver_block(block, sim.photo_strip,
+                                  description=f"simulated: {describe(design)}"), out)
+    write_truth(sim, out)
+    return sim
+
+
+def describe(design: BlockDesign) -> str:
+    return (f"1:{design.photo_scale:.0f}, {design.strips} strips x {design.photos_per_strip} "
+            f"photos, {design.photos_per_gcp:g} photos per GCP, "
+            f"{design.tie_points_per_photo:g} tie points per photo, seed {design.seed}")

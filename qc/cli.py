@@ -148,6 +148,46 @@ def blocks(as_json: bool = typer.Option(False, "--json")) -> None:
         print_table(rows, title="Archived blocks")
 
 
+@app.command("simulate")
+@reports_errors
+def simulate(
+    out_dir: Path = typer.Option(..., "--out", help="Folder to write the block into"),
+    scale: int = typer.Option(13000, help="Photo scale denominator (13000, 19000 or 26000 "
+                              "take the method's Table 1 defaults)"),
+    strips: int = typer.Option(5), photos_per_strip: int = typer.Option(14),
+    cross_strips: int = typer.Option(0), seed: int = typer.Option(0),
+    gcp_every: float | None = typer.Option(None, help="Photos per ground control point"),
+    check_points: int = typer.Option(0),
+    tie_points: float | None = typer.Option(None, help="Tie points per photo"),
+    gnss_model: str = typer.Option("shift", help="none, shift or shift+drift"),
+    imu: bool = typer.Option(False, "--imu/--no-imu"),
+    camera: str = typer.Option("film-153", help="film-153 or a digital preset"),
+    name: str | None = typer.Option(None, help="Block name (default sim-SCALE-SEED)"),
+) -> None:
+    """Simulate a block design and write it in the exchange format (truth beside it)."""
+    from solver.simulate import CAMERAS, BlockDesign, design_for_scale
+
+    if camera not in CAMERAS:
+        raise typer.BadParameter(f"camera must be one of {', '.join(CAMERAS)}")
+    overrides: dict[str, object] = dict(strips=strips, photos_per_strip=photos_per_strip,
+                                        cross_strips=cross_strips, seed=seed, imu=imu,
+                                        check_points=check_points, gnss_model=gnss_model,
+                                        camera=CAMERAS[camera])
+    if gcp_every is not None:
+        overrides["photos_per_gcp"] = gcp_every
+    if tie_points is not None:
+        overrides["tie_points_per_photo"] = tie_points
+    if scale in (13000, 19000, 26000):
+        design = design_for_scale(scale, **overrides)
+    else:
+        design = BlockDesign(photo_scale=float(scale), **overrides)  # type: ignore[arg-type]
+    sim = actions.simulate_block(design, out_dir, name)
+    b = sim.block
+    out.print(f"wrote {out_dir}: {b.n_photos} photos, {b.n_points} points, "
+              f"{len(b.image.photo)} image measurements, {len(b.control.point)} control/check, "
+              f"{len(b.gnss.photo)} GNSS, {len(b.imu.photo)} IMU", highlight=False)
+
+
 def main() -> None:
     app()
 
