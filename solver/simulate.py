@@ -43,7 +43,7 @@ from solver.block import (
     empty_imu,
 )
 from solver.flight_plan import Flight, fly, keep_multi_ray, layout_points, measure
-from solver.geometry import rotation_matrix
+from solver.geometry import angles_from_matrix, rotation_matrix
 
 GroupKind = Literal["image", "control", "gnss", "imu"]
 _FULL: tuple[ControlUse] = ("full",)
@@ -417,5 +417,37 @@ def _approxlayout_points(d: BlockDesign, rng: np.random.Generator, xyz: FloatArr
 
 
 def _placed(sim: SimulatedBlock) -> SimulatedBlock:
-    """Not yet: blocks are simulated in a local frame only."""
-    raise NotImplementedError("epsg_centre: placing a simulated block in EPSG:2180")
+    """The block moved into EPSG:2180 (ellipsoidal heights) around ``design.epsg_centre``:
+    the simulation's frame becomes the local East-North-Up frame of the adjustment, tangent
+    at the centre of the block at the terrain height, so the earth's curvature and the map
+    projection are in the data as in a real block. Positions and attitudes go through
+    :class:`solver.frames.LocalFrame`; GNSS shifts and drifts stay in the local frame."""
+    from solver.frames import LocalFrame
+
+    b, t, d = sim.block, sim.truth, sim.design
+    assert d.epsg_centre is not None
+    frame = Frame(horizontal_epsg=2180)
+    centre = np.array([*d.epsg_centre, d.terrain_height])
+    local = LocalFrame.from_block_frame(frame, centre)
+    xy = t.photo_eo[:, :2]
+    offset = np.array([*(0.5 * (xy.min(axis=0) + xy.max(axis=0))), d.terrain_height])
+
+    def xyz(a: FloatArray) -> FloatArray:
+        return local.from_local(a - offset) if len(a) else a.copy()
+
+    def eo(a: FloatArray) -> FloatArray:
+        centres = xyz(a[:, :3])
+        rot = local.attitude_from_local(rotation_matrix(a[:, 3:]), centres)
+        return np.column_stack([centres, angles_from_matrix(rot).reshape(-1, 3)])
+
+    true_eo = eo(t.photo_eo)
+    imu = b.imu
+    if len(imu.photo):
+        imu_rot = local.attitude_from_local(rotation_matrix(imu.opk), true_eo[imu.photo, :3])
+        imu = dataclasses.replace(imu, opk=angles_from_matrix(imu_rot).reshape(-1, 3))
+    block = dataclasses.replace(
+        b, frame=frame, photo_eo=eo(b.photo_eo), point_xyz=xyz(b.point_xyz),
+        control=dataclasses.replace(b.control, xyz=xyz(b.control.xyz)),
+        gnss=dataclasses.replace(b.gnss, xyz=xyz(b.gnss.xyz)), imu=imu)
+    truth = dataclasses.replace(t, photo_eo=true_eo, point_xyz=xyz(t.point_xyz))
+    return dataclasses.replace(sim, block=block, truth=truth)

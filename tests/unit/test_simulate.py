@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -202,3 +203,23 @@ def test_terrain_relief_is_smooth_and_of_the_requested_size() -> None:
     xy = sim.truth.point_xyz[:, :2]
     near = np.argsort(np.hypot(*(xy - xy[0]).T))[1:6]
     assert np.all(np.abs(z[near] - z[0]) < 10.0)
+
+
+def test_block_placed_in_epsg2180_keeps_its_geometry() -> None:
+    from solver.frames import LocalFrame
+
+    d = BlockDesign(strips=3, photos_per_strip=10, imu=True, epsg_centre=(500000.0, 500000.0))
+    sim = nominal(d)
+    b, t = sim.block, sim.truth
+    assert b.frame.horizontal_epsg == 2180 and not b.frame.local
+    assert np.all(np.abs(t.point_xyz[:, :2] - 500000.0) < 20000.0)
+    frame = LocalFrame.for_block(b)
+    centres = frame.to_local(t.photo_eo[:, :3])
+    rot = frame.attitude_to_local(rotation_matrix(t.photo_eo[:, 3:]), t.photo_eo[:, :3])
+    points = frame.to_local(t.point_xyz)
+    p, q = b.image.photo, b.image.point
+    xy = project(centres[p], rot[p], points[q], b.cameras[0].principal_distance)
+    np.testing.assert_allclose(xy, b.image.xy, atol=1e-6)
+    local = nominal(dataclasses.replace(d, epsg_centre=None))
+    np.testing.assert_allclose(b.image.xy, local.block.image.xy)
+    np.testing.assert_allclose(b.imu.opk, t.photo_eo[:, 3:], atol=1e-12)
