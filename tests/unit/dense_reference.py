@@ -30,6 +30,8 @@ class DenseSolution:
     sigma0: float
     redundancy: int
     iterations: int
+    sigma_eo: FloatArray
+    sigma_xyz: FloatArray
 
 
 class DenseProblem:
@@ -211,5 +213,10 @@ class DenseProblem:
         eo, xyz = self.unpack(x)
         redundancy = len(v) - self.n
         glob = dict(zip(self.names, x[self.n_global_start:], strict=True))
+        q_diag = np.diag(np.linalg.inv(a.T @ (a * w[:, None])))
+        sigma_eo = np.sqrt(q_diag[: 6 * self.b.n_photos]).reshape(-1, 6)
+        sigma_xyz = np.zeros_like(xyz)
+        mask = self.point_col >= 0
+        sigma_xyz[mask] = np.sqrt(q_diag[self.point_col[mask]])
         return DenseSolution(eo, xyz, glob, float(np.sqrt(np.sum(w * v**2) / redundancy)),
-                             redundancy, done)
+                             redundancy, done, sigma_eo, sigma_xyz)
