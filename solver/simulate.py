@@ -67,7 +67,7 @@ class Blunder:
 
     ``index`` is the row in the group's observations (``None``: ``count`` random rows);
     ``component`` 0/1 (image x/y) or 0/1/2 (X/Y/Z, omega/phi/kappa), ``None``: random.
-    The sign is random unless ``size`` is given with one and ``index`` is set.
+    With ``index`` set, ``size`` is applied with its own sign; random rows get a random sign.
     """
 
     group: GroupKind
