@@ -3,6 +3,8 @@
 Datum checks (a block failing them raises :class:`DatumDefectError` naming the problem):
 
 - without GNSS centres: at least 2 horizontal and 3 vertical control points;
+- GNSS centres on one line (a single strip) do not fix the rotation about it: without
+  the control minimum above, an error;
 - with GNSS centres whose profiles all carry a shift: at least 1 horizontal and 1 vertical
   control point (the shifts take up the translation);
 - photos with fewer than 3 image points and not both a GNSS position and an IMU attitude
@@ -12,12 +14,12 @@ Anything subtler (e.g. drift parameters taking up a rotation, an additional para
 image points do not determine) shows as a vanishing pivot of the factorization and raises
 :class:`UndeterminableParameterError` naming the parameters.
 
-Free network: the datum is fixed first by 7 minimal constraints on projection centres
-(X0, Y0, Z0 of the two photos farthest apart, one coordinate of the photo farthest from
-their line); after convergence the solution is moved by the similarity transformation
-(Helmert, 7 parameters) that minimises the sum of squared corrections of the object points
-to their approximations: the inner-constraint (minimum-norm) datum on the points. Residuals,
-sigma0 and redundancy numbers do not depend on the datum.
+Free network: the datum is fixed first by 7 minimal constraints (X0, Y0, Z0 of the two
+photos farthest apart, one coordinate of the centre or point farthest from their line);
+after convergence the solution is moved by the similarity transformation (Helmert, 7
+parameters) that minimises the sum of squared corrections of the object points to their
+approximations: the inner-constraint (minimum-norm) datum on the points. Residuals, sigma0
+and redundancy numbers do not depend on the datum.
 """
 
 from __future__ import annotations
@@ -53,12 +55,22 @@ def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
                 f"{n_gnss} GNSS centre(s); without GNSS a datum needs at least 2 horizontal "
                 "and 3 vertical control points (not on one line), or set free_network = true")
         return
+    if (n_h < 2 or n_v < 3) and _collinear(obs.gnss.xyz):
+        raise DatumDefectError(
+            f"datum defect: the GNSS centres lie on one line (one strip) and there are only "
+            f"{n_h} horizontal and {n_v} vertical control point(s): the rotation about the "
+            "line is not determined; add control points off the strip")
     all_shifted = bool(np.all(obs.gnss.shift_index[:, 0] >= 0))
     if all_shifted and (n_h < 1 or n_v < 1):
         raise DatumDefectError(
             f"datum defect: every GNSS profile has a shift, which takes up the block's "
             f"translation, but there are {n_h} horizontal and {n_v} vertical control "
             "point(s); at least 1 of each is needed (or use profile model 'none')")
+
+
+def _collinear(xyz: FloatArray) -> bool:
+    sv = np.linalg.svd(xyz - xyz.mean(axis=0), compute_uv=False)
+    return bool(sv[1] <= 1e-3 * sv[0])
 
 
 def _check_photos(block: Block, layout: ParameterLayout, obs: Observations) -> None:
@@ -77,21 +89,22 @@ def _check_photos(block: Block, layout: ParameterLayout, obs: Observations) -> N
 
 
 def minimal_constraints(layout: ParameterLayout, state: State) -> None:
-    """Mark 7 projection-centre coordinates as fixed (in ``layout.camera_fixed``)."""
+    """Hold 7 coordinates fixed (``layout.camera_fixed`` / ``layout.point_fixed``): X0, Y0, Z0
+    of the two photos farthest apart and, against the rotation about their line, one
+    coordinate of the projection centre or object point farthest from it."""
     c = state.eo[:, :3]
-    d2 = ((c - c.mean(axis=0)) ** 2).sum(axis=1)
-    a = int(np.argmax(d2))
+    a = int(np.argmax(((c - c.mean(axis=0)) ** 2).sum(axis=1)))
     b = int(np.argmax(((c - c[a]) ** 2).sum(axis=1)))
-    ab = c[b] - c[a]
-    rel = c - c[a]
-    cross = np.cross(rel, ab)
+    candidates = np.vstack([c, state.xyz[layout.point_active]])
+    cross = np.cross(candidates - c[a], c[b] - c[a])
     k = int(np.argmax((cross**2).sum(axis=1)))
-    normal = cross[k] / max(float(np.linalg.norm(cross[k])), 1e-300)
-    comp = int(np.argmax(np.abs(normal)))
-    fixed = layout.camera_fixed
-    fixed[6 * a : 6 * a + 3] = True
-    fixed[6 * b : 6 * b + 3] = True
-    fixed[6 * k + comp] = True
+    comp = int(np.argmax(np.abs(cross[k])))
+    layout.camera_fixed[6 * a : 6 * a + 3] = True
+    layout.camera_fixed[6 * b : 6 * b + 3] = True
+    if k < len(c):
+        layout.camera_fixed[6 * k + comp] = True
+    else:
+        layout.point_fixed[np.flatnonzero(layout.point_active)[k - len(c)], comp] = True
 
 
 def helmert(source: FloatArray, target: FloatArray) -> tuple[float, FloatArray, FloatArray]:
