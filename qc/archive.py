@@ -170,19 +170,14 @@ def _point_names(block: BlockFile) -> list[str]:
 
 def new_partition(conn: psycopg.Connection, table: str, key: int) -> str:
     """A bare table shaped like partitioned ``table`` for the rows of ``key`` (no indexes yet)."""
-    name = f"{table}_b{key}"
-    conn.execute(f"CREATE TABLE atqc.{name} (LIKE atqc.{table} INCLUDING DEFAULTS "
-                 "INCLUDING CONSTRAINTS)")
-    conn.execute(f"ALTER TABLE atqc.{name} ADD CONSTRAINT {name}_key CHECK (block_id = {key})")
-    return name
+    row = conn.execute("SELECT atqc.new_partition(%s, %s)", (table, key)).fetchone()
+    assert row is not None
+    return str(row[0])
 
 
 def attach_partition(conn: psycopg.Connection, table: str, key: int) -> None:
     """Attach the loaded partition: builds its indexes and checks its foreign keys, in bulk."""
-    name = f"{table}_b{key}"
-    conn.execute(f"ALTER TABLE atqc.{table} ATTACH PARTITION atqc.{name} FOR VALUES IN ({key})")
-    conn.execute(f"CREATE TRIGGER {name}_no_truncate BEFORE TRUNCATE ON atqc.{name} "
-                 "FOR EACH STATEMENT EXECUTE FUNCTION atqc.forbid_archive_change()")
+    conn.execute("SELECT atqc.attach_partition(%s, %s)", (table, key))
 
 
 def copy_rows(conn: psycopg.Connection, table: str, columns: Sequence[str],

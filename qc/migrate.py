@@ -10,7 +10,7 @@ from alembic import command
 from alembic.config import Config
 
 SCHEMA = "atqc"
-PARTITION = re.compile(r"\w+_b\d+")
+PARTITION = re.compile(r"\w+_[br]\d+")
 """Per-block partitions, created by imports rather than by migrations."""
 MIGRATIONS = Path(__file__).resolve().parent.parent / "db" / "migrations"
 
@@ -73,6 +73,7 @@ def drift(url: str) -> list[Any]:
     from alembic.runtime.migration import MigrationContext
     from sqlalchemy import create_engine
 
+    from qc import run_models  # noqa: F401
     from qc.models import Base
 
     engine = create_engine(url)
