@@ -27,7 +27,12 @@ import numpy as np
 from solver.apmodel import AdditionalParameterModel
 from solver.block import Block, FloatArray
 from solver.config import AdjustmentConfig
-from solver.datum import check_datum, minimal_constraints, to_inner_constraints
+from solver.datum import (
+    check_additional_parameters,
+    check_datum,
+    minimal_constraints,
+    to_inner_constraints,
+)
 from solver.errors import NotConvergedError
 from solver.factor import CameraSystemFactor
 from solver.finish import build_result
@@ -72,6 +77,7 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
     clock = _Clock()
     prep = prepare(block, cfg, ap_models)
     check_datum(block, prep.layout, prep.obs, cfg.free_network)
+    check_additional_parameters(block, prep.obs, prep.ap_models)
     if cfg.free_network:
         minimal_constraints(prep.layout, prep.state)
     builder = ReducedSystemBuilder(prep.layout, prep.obs)

@@ -27,11 +27,12 @@ from __future__ import annotations
 import numpy as np
 
 from solver.block import Block, FloatArray
-from solver.errors import DatumDefectError, WeakPhotoError
+from solver.errors import DatumDefectError, UndeterminableParameterError, WeakPhotoError
 from solver.geometry import angles_from_matrix, rotation_matrix
 from solver.model import State
 from solver.normal import Observations
 from solver.params import ParameterLayout
+from solver.selfcal import APModel, undeterminable_parameters
 
 
 def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
@@ -129,3 +130,22 @@ def to_inner_constraints(state: State, approx_xyz: FloatArray, active: np.ndarra
     rot = q @ rotation_matrix(state.eo[:, 3:]).reshape(-1, 3, 3)
     out.eo[:, 3:] = angles_from_matrix(rot).reshape(-1, 3)
     return out
+
+
+def check_additional_parameters(block: Block, obs: Observations,
+                                models: tuple[object, ...]) -> None:
+    """Raise UndeterminableParameterError for additional parameters that the image points
+    of their camera cannot determine (:func:`solver.selfcal.undeterminable_parameters`)."""
+    img = obs.image
+    bad: list[str] = []
+    for c, model in enumerate(models):
+        sel = img.camera == c
+        if not isinstance(model, APModel) or not sel.any():
+            continue
+        red = img.xy[sel] - img.principal_point[sel]
+        for name in undeterminable_parameters(model, red[:, 0], red[:, 1]):
+            bad.append(f"ap[{block.cameras[c].name}].{name}")
+    if bad:
+        raise UndeterminableParameterError(
+            "additional parameters not determined by the image points: " + ", ".join(bad)
+            + "; switch them off in [self_calibration.parameters]", tuple(bad))

@@ -149,3 +149,21 @@ def test_free_network_has_the_inner_constraint_datum() -> None:
     # n = image coordinates, u = 6 x 3 + 3 x 16 - 7 (datum)
     assert r.n_unknowns == 18 + 48 - 7
     assert r.redundancy == 2 * len(block.image.photo) - r.n_unknowns
+
+
+def test_additional_parameters_without_support_are_named() -> None:
+    # Points only along the image x axis (a 1-D strip of points) cannot determine the
+    # y-dependent Ebner terms.
+    from solver.config import SelfCalibrationConfig
+
+    eo = strip_eo(3, base=400.0)
+    eo[:, 3:] = 0.0
+    xyz = grid_points(4, spacing=250.0)
+    xyz[:, 1] = 0.0
+    xyz = np.vstack([xyz, xyz + np.array([0.0, 30.0, 0.0])])
+    ctl = {0: FULL, 3: FULL, 5: FULL, 16: FULL, 19: FULL}
+    block = perturbed(hand_block(eo, xyz, ctl), point=0.5, angle=0.001, position=1.0)
+    cfg = AdjustmentConfig(self_calibration=SelfCalibrationConfig("gruen44"))
+    with pytest.raises(UndeterminableParameterError, match=r"ap\[cam\]\.a") as info:
+        adjust(block, cfg)
+    assert len(info.value.parameters) > 0
