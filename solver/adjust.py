@@ -76,7 +76,7 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
     cfg = config or AdjustmentConfig()
     clock = _Clock()
     prep = prepare(block, cfg, ap_models)
-    check_datum(block, prep.layout, prep.obs, cfg.free_network)
+    check_datum(block, prep.layout, prep.obs, prep.state.xyz, cfg.free_network)
     check_additional_parameters(block, prep.obs, prep.ap_models)
     if cfg.free_network:
         minimal_constraints(prep.layout, prep.state)

@@ -4,7 +4,7 @@ Datum checks (a block failing them raises :class:`DatumDefectError` naming the p
 
 - without GNSS centres: at least 2 horizontal and 3 vertical control points;
 - GNSS centres on one line (a single strip) do not fix the rotation about it: without
-  the control minimum above, an error;
+  the control minimum above, a vertical control point off the line is needed;
 - with GNSS centres whose profiles all carry a shift: at least 1 horizontal and 1 vertical
   control point (the shifts take up the translation);
 - photos with fewer than 3 image points and not both a GNSS position and an IMU attitude
@@ -35,9 +35,10 @@ from solver.params import ParameterLayout
 from solver.selfcal import APModel, undeterminable_parameters
 
 
-def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
+def check_datum(block: Block, layout: ParameterLayout, obs: Observations, xyz: FloatArray,
                 free_network: bool) -> None:
-    """Raise DatumDefectError / WeakPhotoError for blocks that cannot be adjusted."""
+    """Raise DatumDefectError / WeakPhotoError for blocks that cannot be adjusted
+    (``xyz`` approximate point coordinates in the local frame)."""
     _check_photos(block, layout, obs)
     if free_network:
         return
@@ -56,11 +57,10 @@ def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
                 f"{n_gnss} GNSS centre(s); without GNSS a datum needs at least 2 horizontal "
                 "and 3 vertical control points (not on one line), or set free_network = true")
         return
-    if (n_h < 2 or n_v < 3) and _collinear(obs.gnss.xyz):
+    if (n_h < 2 or n_v < 3) and not _off_line(obs.gnss.xyz, xyz[sorted(vertical)]):
         raise DatumDefectError(
-            f"datum defect: the GNSS centres lie on one line (one strip) and there are only "
-            f"{n_h} horizontal and {n_v} vertical control point(s): the rotation about the "
-            "line is not determined; add control points off the strip")
+            "datum defect: the GNSS centres lie on one line (one strip) and no vertical "
+            "control point lies off it: the rotation about the line is not determined")
     all_shifted = bool(np.all(obs.gnss.shift_index[:, 0] >= 0))
     if all_shifted and (n_h < 1 or n_v < 1):
         raise DatumDefectError(
@@ -69,9 +69,17 @@ def check_datum(block: Block, layout: ParameterLayout, obs: Observations,
             "point(s); at least 1 of each is needed (or use profile model 'none')")
 
 
-def _collinear(xyz: FloatArray) -> bool:
-    sv = np.linalg.svd(xyz - xyz.mean(axis=0), compute_uv=False)
-    return bool(sv[1] <= 1e-3 * sv[0])
+def _off_line(centres: FloatArray, control: FloatArray) -> bool:
+    """Whether the GNSS centres, or the control points with a height, leave the line of
+    the centres (by more than 1/1000 of its length)."""
+    mean = centres.mean(axis=0)
+    _, sv, vt = np.linalg.svd(centres - mean, full_matrices=False)
+    if sv[1] > 1e-3 * sv[0]:
+        return True
+    rel = control - mean
+    off = rel - np.outer(rel @ vt[0], vt[0])
+    length = float(np.ptp(centres @ vt[0]))
+    return bool(len(control) and np.max(np.linalg.norm(off, axis=1)) > 1e-3 * length)
 
 
 def _check_photos(block: Block, layout: ParameterLayout, obs: Observations) -> None:
