@@ -151,6 +151,24 @@ def reduced_camera_system(obs: LinearizedObservations) -> sp.csc_matrix:
 
 
 @dataclass(frozen=True, eq=False)
+class PointCoupling:
+    """Per point k, on its camera-side support S_k = ``columns[ptr[k]:ptr[k+1]]``:
+    ``wv`` = W_k V_k^-1 and ``h`` = Q_cc[S_k, S_k] W_k V_k^-1 = -Q_cp[S_k, k], each
+    (|S_k|, 3) row-major at offset ``3 ptr[k]``."""
+
+    ptr: IntArray
+    columns: IntArray
+    wv: FloatArray
+    h: FloatArray
+
+    def block(self, k: int) -> tuple[IntArray, FloatArray, FloatArray]:
+        """(S_k, W_k V_k^-1, -Q_cp[S_k, k]) of point k."""
+        a, b = int(self.ptr[k]), int(self.ptr[k + 1])
+        return self.columns[a:b], self.wv[3 * a : 3 * b].reshape(-1, 3), self.h[
+            3 * a : 3 * b].reshape(-1, 3)
+
+
+@dataclass(frozen=True, eq=False)
 class Cofactors:
     """Selected blocks of Q_xx: Q_cc on the factor's pattern, Q_pp per point, and
     a_i Q_xx a_i^T per row."""
@@ -160,6 +178,7 @@ class Cofactors:
     camera_diagonal: FloatArray  # diag(Q_cc), (n_camera,)
     point_blocks: FloatArray  # Q_pp, (n_points, 3, 3)
     aqa: FloatArray  # a_i Q_xx a_i^T, (n,)
+    coupling: PointCoupling
 
     def camera_block(self, columns: npt.ArrayLike) -> FloatArray:
         """Q_cc[columns][:, columns] (e.g. the self-calibration parameters)."""
@@ -187,17 +206,22 @@ def cofactors(obs: LinearizedObservations, factor: Any | None = None) -> Cofacto
     ptr = np.r_[0, np.cumsum(np.bincount(obs.point[on], minlength=obs.n_points))]
     cols = np.ascontiguousarray(obs.cols, dtype=np.int64)
     jac = np.ascontiguousarray(obs.jac, dtype=np.float64)
+    ptr = ptr.astype(np.int64)
+    order = order.astype(np.int64)
+    sup_ptr, sup_idx = kern.point_supports(ptr, order, cols, jac, obs.n_camera)
     aqa = np.zeros(obs.n_rows)
     qpp = np.zeros((obs.n_points, 3, 3))
-    kern.point_pass(ptr.astype(np.int64), order.astype(np.int64), cols, jac,
-                    np.ascontiguousarray(obs.jac_point, dtype=np.float64), weight,
-                    obs.n_camera, sel.inverse_perm, st, sn, rp, ri, pp, z, aqa, qpp)
+    wv = np.zeros(3 * sup_idx.shape[0])
+    h = np.zeros(3 * sup_idx.shape[0])
+    kern.point_pass(ptr, order, cols, jac, np.ascontiguousarray(obs.jac_point, dtype=np.float64),
+                    weight, sup_ptr, sup_idx, sel.inverse_perm, st, sn, rp, ri, pp, z, aqa, qpp,
+                    wv, h)
     others = np.flatnonzero(obs.point < 0)
     kern.camera_pass(others.astype(np.int64), cols, jac, obs.active, sel.inverse_perm, st, sn, rp,
                      ri, pp, z, aqa)
     _rejected_rows(obs, sel, qpp, aqa)
     diag = kern.camera_diagonal(sel.inverse_perm, st, sn, rp, ri, pp, z)
-    return Cofactors(factor, sel, diag, qpp, aqa)
+    return Cofactors(factor, sel, diag, qpp, aqa, PointCoupling(sup_ptr, sup_idx, wv, h))
 
 
 def _rejected_rows(

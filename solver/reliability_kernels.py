@@ -52,6 +52,33 @@ def _gather(
 
 
 @njit(cache=True)
+def point_supports(
+    point_ptr: IntArray, point_rows: IntArray, cols: IntArray, jac: FloatArray, n_camera: int
+) -> tuple[IntArray, IntArray]:
+    """Sorted camera-side support S_k of every point (CSR: ptr, columns)."""
+    n_points = point_ptr.shape[0] - 1
+    mark = np.full(n_camera, -1, dtype=np.int64)
+    buf = np.empty(n_camera, dtype=np.int64)
+    ptr = np.zeros(n_points + 1, dtype=np.int64)
+    chunks = []
+    for k in range(n_points):
+        ns = 0
+        for i in point_rows[point_ptr[k] : point_ptr[k + 1]]:
+            for t in range(cols.shape[1]):
+                c = cols[i, t]
+                if c >= 0 and jac[i, t] != 0.0 and mark[c] != k:
+                    mark[c] = k
+                    buf[ns] = c
+                    ns += 1
+        chunks.append(np.sort(buf[:ns]))
+        ptr[k + 1] = ptr[k] + ns
+    idx = np.empty(ptr[-1], dtype=np.int64)
+    for k in range(n_points):
+        idx[ptr[k] : ptr[k + 1]] = chunks[k]
+    return ptr, idx
+
+
+@njit(cache=True)
 def point_pass(
     point_ptr: IntArray,
     point_rows: IntArray,
@@ -59,7 +86,8 @@ def point_pass(
     jac: FloatArray,
     jac_point: FloatArray,
     weight: FloatArray,
-    n_camera: int,
+    sup_ptr: IntArray,
+    sup_idx: IntArray,
     iperm: IntArray,
     start: IntArray,
     sn_of: IntArray,
@@ -69,25 +97,20 @@ def point_pass(
     z: FloatArray,
     aqa: FloatArray,
     qpp: FloatArray,
+    wv_out: FloatArray,
+    h_out: FloatArray,
 ) -> None:
-    """a Q a^T of every row on a point (into ``aqa``) and Q_pp per point (into ``qpp``)."""
-    mark = np.full(n_camera, -1, dtype=np.int64)
-    loc = np.empty(n_camera, dtype=np.int64)
-    buf = np.empty(n_camera, dtype=np.int64)
+    """a Q a^T of every row on a point (into ``aqa``), Q_pp per point (``qpp``), and per
+    point on its support S: W V^-1 (``wv_out``) and H = Q_cc[S, S] W V^-1 = -Q_cp
+    (``h_out``), both (|S|, 3) flattened at ``3 sup_ptr[k]``."""
+    loc = np.empty(iperm.shape[0], dtype=np.int64)
     width = cols.shape[1]
     for k in range(point_ptr.shape[0] - 1):
         rows = point_rows[point_ptr[k] : point_ptr[k + 1]]
         if rows.shape[0] == 0:
             continue
-        ns = 0
-        for i in rows:
-            for t in range(width):
-                c = cols[i, t]
-                if c >= 0 and jac[i, t] != 0.0 and mark[c] != k:
-                    mark[c] = k
-                    buf[ns] = c
-                    ns += 1
-        support = np.sort(buf[:ns])
+        support = sup_idx[sup_ptr[k] : sup_ptr[k + 1]]
+        ns = support.shape[0]
         for a in range(ns):
             loc[support[a]] = a
         v = np.zeros((3, 3))
@@ -107,6 +130,8 @@ def point_pass(
         wv = w @ vinv
         h = qss @ wv
         qpp[k] = vinv + wv.T @ h
+        wv_out[3 * sup_ptr[k] : 3 * sup_ptr[k + 1]] = wv.ravel()
+        h_out[3 * sup_ptr[k] : 3 * sup_ptr[k + 1]] = h.ravel()
         for i in rows:
             ap = np.ascontiguousarray(jac_point[i])
             b = -(wv @ ap)

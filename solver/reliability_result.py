@@ -223,12 +223,14 @@ def analyze(
     settings: TestSettings = DEFAULT_SETTINGS,
     rejected_round: IntArray | None = None,
     verified: FloatArray | None = None,
-    external: bool = False,
+    external: str | bool = False,
 ) -> tuple[ReliabilityResult, Cofactors]:
     """Every statistic of :class:`ReliabilityResult` for ``obs`` (residual None: predict).
 
-    ``external=True`` adds the exact external reliability of control and GNSS rows
-    (:mod:`solver.external`).
+    ``external``: "local" (or True) adds the effect of an undetected MDB of every control,
+    GNSS and IMU row on the centres (neighbourhood maximum) and points (of its photo / its
+    own point); "exact" the maxima over all centres and points by solves
+    (:mod:`solver.external`); False: not computed (NaN).
     """
     cof = cofactors(obs, factor)
     r = redundancy_numbers(obs, cof)
@@ -246,10 +248,14 @@ def analyze(
         mdb = settings.delta0 * obs.sigma / np.sqrt(r)
         ext = settings.delta0 * np.sqrt((1.0 - r) / r)
     centre, point = np.full(obs.n_rows, np.nan), np.full(obs.n_rows, np.nan)
-    if external:
+    if external == "exact":
+        from solver.external import external_reliability_exact
+
+        centre, point = external_reliability_exact(obs, mdb, cof.factor)
+    elif external:
         from solver.external import external_reliability
 
-        centre, point = external_reliability(obs, mdb, cof.factor)
+        centre, point = external_reliability(obs, mdb, cof)
     rounds = np.full(obs.n_rows, -1, np.int64) if rejected_round is None else rejected_round
     stats_obs = ObservationStatistics(
         obs.residual if obs.residual is not None else np.full(obs.n_rows, np.nan),
