@@ -113,7 +113,7 @@ def camera_rows_effect(
                     xc = x[loc[sup_idx[s]]]
                     for e in range(3):
                         d[e] -= wv[3 * s + e] * xc
-                best = max(best, np.sqrt(d @ d))
+                best = max(best, float(np.sqrt(d @ d)))
         out_point[i] = best
 
 
