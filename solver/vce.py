@@ -69,6 +69,21 @@ def variance_factors(obs: LinearizedObservations, r: FloatArray) -> tuple[FloatA
     return np.asarray(s2, dtype=np.float64), np.asarray(rk, dtype=np.float64)
 
 
+def robust_scale(obs: LinearizedObservations, result: ReliabilityResult,
+                 minimum: int = 5) -> FloatArray:
+    """Start values of the group sigma factors insensitive to gross errors:
+    1.4826 median |w_i| over the testable rows of each group (1 with fewer than
+    ``minimum`` of them)."""
+    w = np.abs(result.observations.w_test)
+    ok = result.observations.testable & obs.active
+    out = np.ones(len(obs.groups))
+    for k in range(len(obs.groups)):
+        sel = ok & (obs.group == k)
+        if sel.sum() >= minimum:
+            out[k] = 1.4826 * float(np.median(w[sel]))
+    return out
+
+
 def _verified(obs: LinearizedObservations) -> FloatArray:
     out = np.full(len(obs.groups), np.nan)
     for k in range(len(obs.groups)):
@@ -86,13 +101,19 @@ def variance_component_estimation(
     threshold: float = 0.05,
     max_iterations: int = 20,
     settings: TestSettings = DEFAULT_SETTINGS,
+    first: tuple[LinearizedObservations, Any | None] | None = None,
 ) -> VceResult:
-    """Iterate s_k^2 = v_k^T P_k v_k / r_k, sigma_k *= s_k until |s_k - 1| <= threshold."""
+    """Iterate s_k^2 = v_k^T P_k v_k / r_k, sigma_k *= s_k until |s_k - 1| <= threshold.
+
+    ``first`` may hand in the adjustment at ``scale`` and ``active`` already computed."""
     sc = np.ones(n_groups) if scale is None else np.asarray(scale, dtype=np.float64).copy()
     history: list[VceIteration] = []
     converged = False
     for it in range(1, max_iterations + 1):
-        obs, factor = adjust(sc, active)
+        if it == 1 and first is not None:
+            obs, factor = first
+        else:
+            obs, factor = adjust(sc, active)
         result, cof = analyze(obs, factor, settings)
         s2, rk = variance_factors(obs, result.observations.redundancy)
         history.append(VceIteration(it, sc.copy(), s2, rk, result.precision.sigma0))

@@ -1,0 +1,69 @@
+"""The full QC run (robust start, snooping, VCE) on simulated blocks with gross errors."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from solver.config import AdjustmentConfig, SelfCalibrationConfig
+from solver.quality import QualityControlResult, quality_control
+from solver.simulate import Blunder, SimulatedBlock, design_for_scale, simulate
+
+EBNER = AdjustmentConfig(self_calibration=SelfCalibrationConfig("ebner12"))
+
+
+@pytest.fixture(scope="module")
+def run() -> tuple[SimulatedBlock, QualityControlResult]:
+    design = design_for_scale(
+        13000, strips=4, photos_per_strip=10, seed=3, sigma_gnss=0.05, photos_per_gcp=6,
+        blunders=(Blunder("image", count=2, size=40.0), Blunder("gnss", count=1, size=30.0),
+                  Blunder("control", index=0, component=0, size=25.0)))
+    sim = simulate(design)
+    block = sim.block
+    # the GNSS sigma given a priori as the study's 10.7 cm, simulated at 5 cm
+    block = replace(block, gnss=replace(block.gnss, sigma=np.full_like(block.gnss.sigma, 0.107)))
+    return sim, quality_control(block, EBNER)
+
+
+def test_injected_blunders_are_rejected(run: tuple[SimulatedBlock, QualityControlResult]) -> None:
+    sim, qc = run
+    obs = qc.observations
+    kinds = ("image", "control", "gnss", "imu")
+    b = sim.truth.blunders
+    for group, row in zip(b.group, b.row, strict=True):
+        hit = (obs.kind == kinds.index(group)) & (obs.source_row == row)
+        assert hit.any() and (qc.rejected_round[hit] >= 1).all(), (group, row)
+    n_units = len(np.unique(obs.unit))
+    false = len(np.unique(obs.unit[qc.rejected_round >= 0])) - len(b.row)
+    assert false <= max(4, 0.004 * n_units)
+
+
+def test_vce_verifies_the_simulated_gnss_sigma(
+    run: tuple[SimulatedBlock, QualityControlResult]
+) -> None:
+    _, qc = run
+    groups = qc.reliability.groups
+    gnss = next(k for k, g in enumerate(groups) if g.kind == "gnss")
+    assert qc.vce[-1].converged
+    assert qc.sigma_verified[gnss] == pytest.approx(0.05, rel=0.3)
+    assert groups[gnss].sigma_verified == qc.sigma_verified[gnss]
+    for g in groups:
+        if np.isfinite(g.variance_factor):
+            assert abs(np.sqrt(g.variance_factor) - 1.0) <= 0.05 + 1e-9
+
+
+def test_final_statistics_exclude_rejected_rows(
+    run: tuple[SimulatedBlock, QualityControlResult]
+) -> None:
+    _, qc = run
+    st = qc.reliability.observations
+    kept = qc.rejected_round < 0
+    assert not st.testable[~kept].any()
+    assert np.nanmax(np.abs(st.w_test[kept])) <= 3.29
+    assert qc.reliability.n_observations == int(kept.sum())
+    r = st.redundancy[kept]
+    assert abs(r.sum() - qc.reliability.redundancy) <= 1e-5 * qc.reliability.redundancy
+    gnss = qc.observations.kind == 2
+    assert np.isfinite(st.centre_effect[gnss & kept]).all()
