@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from qc import cluster, migrate
+from qc import cluster, migrate, queue
 from qc.archive import ArchivedBlock, archive_block
 from qc.db import connect
 from qc.errors import AlreadyArchivedError, DatabaseError
@@ -17,6 +17,7 @@ from qc.exchange.reader import read_block
 from qc.exchange.truth import write_truth
 from qc.exchange.writer import write_block
 from qc.repository import find_block, list_blocks, load_block_file
+from qc.runconfig import RunConfig
 from solver.simulate import BlockDesign, SimulatedBlock, simulate
 
 
@@ -112,3 +113,30 @@ def describe(design: BlockDesign) -> str:
     return (f"1:{design.photo_scale:.0f}, {design.strips} strips x {design.photos_per_strip} "
             f"photos, {design.photos_per_gcp:g} photos per GCP, "
             f"{design.tie_points_per_photo:g} tie points per photo, seed {design.seed}")
+
+
+def queue_run(ref: str, config: RunConfig, priority: int = 0) -> int:
+    """Queue a QC run of the archived block ``ref``; returns the run id."""
+    with connect(database()) as conn:
+        return queue.enqueue(conn, find_block(conn, ref), config.to_json(), priority)
+
+
+def run_status(run_id: int) -> dict[str, Any]:
+    with connect(database()) as conn:
+        return queue.run(conn, run_id)
+
+
+def list_runs(ref: str | None = None, limit: int = 50) -> list[dict[str, Any]]:
+    with connect(database()) as conn:
+        block_id = find_block(conn, ref) if ref else None
+        return queue.runs(conn, block_id, limit)
+
+
+def work(once: bool = False, drain: bool = False, lease_seconds: float = 60.0,
+         log: Any = print) -> int:
+    """Run one worker in this process; returns the number of runs it processed."""
+    from qc.qcrun import process
+    from qc.worker import Worker, worker_url
+
+    return Worker(worker_url(database()), process, lease_seconds=lease_seconds,
+                  log=log).run(once=once, drain=drain)

@@ -188,6 +188,131 @@ def simulate(
               f"{len(b.gnss.photo)} GNSS, {len(b.imu.photo)} IMU", highlight=False)
 
 
+def _load_config(path: Path | None) -> Any:
+    from qc.runconfig import RunConfig
+
+    if path is None:
+        return RunConfig()
+    try:
+        return RunConfig.from_toml(path.read_text())
+    except OSError as exc:
+        raise typer.BadParameter(f"{path}: {exc.strerror}") from None
+
+
+@app.command("run")
+@reports_errors
+def run(block: str = typer.Argument(..., help="Block name, name@version or #id"),
+        config: Path | None = typer.Option(None, "--config", help="qc.toml"),
+        priority: int = typer.Option(0),
+        wait: bool = typer.Option(False, "--wait", help="Show progress until the run ends")
+        ) -> None:
+    """Queue a QC adjustment run of an archived block."""
+    run_id = actions.queue_run(block, _load_config(config), priority)
+    out.print(f"queued run {run_id}", highlight=False)
+    if wait:
+        _follow(run_id)
+
+
+def _follow(run_id: int, poll: float = 0.5) -> None:
+    import time
+
+    with out.status(f"run {run_id}: queued") as spinner:
+        while True:
+            r = actions.run_status(run_id)
+            progress = ", ".join(f"{k} {_fmt(v)}" for k, v in (r["progress"] or {}).items())
+            spinner.update(f"run {run_id}: {r['status']} ({progress})")
+            if r["status"] in ("succeeded", "failed", "cancelled"):
+                break
+            time.sleep(poll)
+    _print_run(r)
+    if r["status"] != "succeeded":
+        raise typer.Exit(1)
+
+
+def _print_run(r: dict[str, Any]) -> None:
+    out.print(f"run {r['id']} of block {r['block']!r} version {r['block_version']}: "
+              f"{r['status']} (attempt {r['attempts']}/{r['max_attempts']}, worker "
+              f"{r['worker'] or '-'})", highlight=False)
+    if r["error"]:
+        out.print(f"error: {r['error']}", highlight=False)
+    if r["summary"]:
+        print_summary(r["summary"])
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    """The summary of an adjustment as tables."""
+    out.print(f"sigma0 {s['sigma0']:.4f}, n {s['n_observations']}, u {s['n_unknowns']}, "
+              f"redundancy {s['redundancy']}, iterations {s['iterations']}, "
+              f"rejected {s.get('snooping', {}).get('rejected', 0)}", highlight=False)
+    rows = []
+    for g in s["groups"]:
+        for c, n in g["n"].items():
+            rows.append({"group": g["name"], "component": c, "n": n, "unit": g["unit"],
+                         "sigma a priori": g["sigma_apriori"],
+                         "sigma verified": g["sigma_verified"],
+                         "redundancy": g["global_redundancy"].get(c),
+                         "class": g["reliability_class"].get(c), "rms": g["rms"].get(c),
+                         "mean MDB": g["mean_mdb"].get(c)})
+    print_table(rows, title="Observation groups")
+    cp = s.get("check_points") or {}
+    if cp.get("n"):
+        rmse = ", ".join(f"{k} {_fmt(v)}" for k, v in cp["rmse"].items())
+        out.print(f"check points: {cp['n']}, RMSE {rmse} m", highlight=False)
+
+
+@app.command("runs")
+@reports_errors
+def runs(block: str | None = typer.Argument(None), limit: int = typer.Option(50),
+         as_json: bool = typer.Option(False, "--json")) -> None:
+    """List QC runs (newest first) with their status."""
+    rows = actions.list_runs(block, limit)
+    if as_json:
+        print_json(rows)
+    else:
+        print_table(rows, title="QC runs")
+
+
+@app.command("status")
+@reports_errors
+def status(run_id: int = typer.Argument(...), as_json: bool = typer.Option(False, "--json"),
+           wait: bool = typer.Option(False, "--wait")) -> None:
+    """Show a run: status, progress, error and summary."""
+    if wait:
+        _follow(run_id)
+        return
+    r = actions.run_status(run_id)
+    if as_json:
+        print_json(r)
+    else:
+        _print_run(r)
+
+
+@app.command("worker")
+@reports_errors
+def worker(concurrency: int = typer.Option(1, help="Worker processes"),
+           once: bool = typer.Option(False, "--once", help="Process at most one run"),
+           drain: bool = typer.Option(False, "--drain", help="Stop when the queue is empty"),
+           lease: float = typer.Option(60.0, help="Lease in seconds")) -> None:
+    """Claim queued QC runs and process them (any number of workers may share a database)."""
+    if concurrency <= 1:
+        actions.work(once=once, drain=drain, lease_seconds=lease)
+        return
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    procs = [ctx.Process(target=actions.work, kwargs={"once": once, "drain": drain,
+                                                      "lease_seconds": lease})
+             for _ in range(concurrency)]
+    for p in procs:
+        p.start()
+    try:
+        for p in procs:
+            p.join()
+    except KeyboardInterrupt:
+        for p in procs:
+            p.terminate()
+
+
 def main() -> None:
     app()
 

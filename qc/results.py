@@ -1,0 +1,213 @@
+"""Write every result of a QC run to the run tables, in the caller's one transaction.
+
+Rows are bulk-loaded with binary COPY; the per-observation rows go into a partition of
+their own (``run_observation_r<run id>``) that is attached after the load.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import psycopg
+
+from qc.archive import FLOAT8, INT8, attach_partition, copy_rows, new_partition, points_ewkb
+from qc.summary import COMPONENTS
+from solver.reliability import LinearizedObservations
+from solver.reliability_result import ReliabilityResult
+from solver.result import AdjustmentResult, IterationRecord
+
+IntArray = npt.NDArray[np.int64]
+KINDS = ("image", "control", "gnss", "imu")
+
+
+@dataclass(frozen=True)
+class BlockIds:
+    """Database ids aligned with a solver block's arrays (photos, points, groups, rows)."""
+
+    photo: IntArray
+    point: IntArray
+    group: dict[str, int]
+    measurement: dict[str, IntArray]
+    srid: int
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One adjustment of a run's history: ``stage`` (adjustment / vce / snooping), ``round``."""
+
+    stage: str
+    round: int
+    history: tuple[IterationRecord, ...]
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class RunOutcome:
+    """What a QC run computed: the final adjustment, its reliability and the history."""
+
+    adjustment: AdjustmentResult
+    reliability: ReliabilityResult
+    observations: LinearizedObservations
+    stages: tuple[Stage, ...]
+    summary: dict[str, Any]
+    timings: dict[str, float]
+
+
+def _f(v: Any) -> float | None:
+    x = float(v)
+    return x if np.isfinite(x) else None
+
+
+def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> dict[str, int]:
+    """Insert all results of run ``run_id``; returns the number of rows per table."""
+    counts = {
+        "run_observation": _observations(conn, run_id, ids, out),
+        "run_photo": _photos(conn, run_id, ids, out),
+        "run_point": _points(conn, run_id, ids, out),
+        "run_parameter": _parameters(conn, run_id, out),
+        "run_check_point": _check_points(conn, run_id, ids, out),
+        "run_group": _groups(conn, run_id, ids, out),
+        "run_iteration": _iterations(conn, run_id, out),
+    }
+    return counts
+
+
+def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    obs, st = out.observations, out.reliability.observations
+    kind_of_group = np.array([KINDS.index(g.kind) for g in obs.groups], dtype=np.int64)
+    kind = kind_of_group[obs.group]
+    measurement = np.full(obs.n_rows, -1, dtype=np.int64)
+    for k, name in enumerate(KINDS):
+        sel = kind == k
+        measurement[sel] = ids.measurement[name][obs.source_row[sel]]
+    group_ids = _group_ids(obs, ids)
+    photo = np.where(obs.photo >= 0, ids.photo[np.maximum(obs.photo, 0)], -1)
+    point = np.where(obs.point >= 0, ids.point[np.maximum(obs.point, 0)], -1)
+    effect = np.fmax(st.centre_effect, st.point_effect)
+    table = new_partition(conn, "run_observation", run_id)
+    rows = (
+        (run_id, i, KINDS[kind[i]], int(measurement[i]), _id(group_ids[i]), _id(photo[i]),
+         _id(point[i]), int(obs.component[i]), _f(st.residual[i]), float(st.sigma[i]),
+         _f(st.redundancy[i]), _f(st.w_test[i]), _f(st.mdb[i]), _f(effect[i]),
+         bool(st.testable[i]), None if st.rejected_round[i] < 0 else int(st.rejected_round[i]))
+        for i in range(obs.n_rows))
+    copy_rows(conn, table, ("run_id", "id", "kind", "measurement_id", "group_id", "photo_id",
+                            "point_id", "component", "residual", "sigma", "redundancy", "w_test",
+                            "mdb", "external_effect", "testable", "rejected_round"),
+              [INT8, INT8, "text", INT8, INT8, INT8, INT8, "int2"] + [FLOAT8] * 6
+              + ["bool", "int2"], rows)
+    attach_partition(conn, "run_observation", run_id)
+    return obs.n_rows
+
+
+def _id(v: Any) -> int | None:
+    return None if v < 0 else int(v)
+
+
+def archive_group(ids: BlockIds, name: str) -> int | None:
+    """The archive id of a solver group (a split group, ``name.part``, maps to its parent)."""
+    return ids.group.get(name, ids.group.get(name.rsplit(".", 1)[0]))
+
+
+def _group_ids(obs: LinearizedObservations, ids: BlockIds) -> IntArray:
+    per_group = np.array([archive_group(ids, g.name) or -1 for g in obs.groups], dtype=np.int64)
+    return per_group[obs.group]
+
+
+def _photos(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    eo = out.adjustment.exterior_orientation
+    n = len(eo)
+    sig = out.reliability.precision.camera_sigma[: 6 * n].reshape(n, 6)
+    geoms = points_ewkb(eo[:, :3].tolist(), ids.srid)
+    rows = ((run_id, int(ids.photo[i]), *map(float, eo[i]), *map(_f, sig[i]), geoms[i])
+            for i in range(n))
+    copy_rows(conn, "run_photo", ("run_id", "photo_id", "x0", "y0", "z0", "omega", "phi",
+                                  "kappa", "sigma_x0", "sigma_y0", "sigma_z0", "sigma_omega",
+                                  "sigma_phi", "sigma_kappa", "centre"),
+              [INT8, INT8] + [FLOAT8] * 12 + ["bytea"], rows)
+    return n
+
+
+def _points(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    res = out.adjustment
+    sig = out.reliability.precision.point_sigma
+    idx = np.flatnonzero(res.point_adjusted & np.isfinite(res.point_xyz).all(axis=1))
+    geoms = points_ewkb(res.point_xyz[idx].tolist(), ids.srid)
+    rows = ((run_id, int(ids.point[i]), *map(float, res.point_xyz[i]), *map(_f, sig[i]), g)
+            for i, g in zip(idx, geoms, strict=True))
+    copy_rows(conn, "run_point", ("run_id", "point_id", "x", "y", "z", "sigma_x", "sigma_y",
+                                  "sigma_z", "geom"), [INT8, INT8] + [FLOAT8] * 6 + ["bytea"],
+              rows)
+    return len(idx)
+
+
+def parameter_kind(name: str) -> str:
+    """``ap``, ``lever_arm``, ``gnss_shift``, ``gnss_drift`` or ``boresight`` of a name."""
+    return name.split("[", 1)[0]
+
+
+def _parameters(conn: psycopg.Connection, run_id: int, out: RunOutcome) -> int:
+    res = out.adjustment
+    n_eo = 6 * len(res.photo_ids)
+    sig = out.reliability.precision.camera_sigma[n_eo:n_eo + len(res.global_names)]
+    rows = []
+    for name, value, s in zip(res.global_names, res.global_values, sig, strict=True):
+        sigma = _f(s)
+        significant = None if not sigma else bool(abs(value) > 1.96 * sigma)
+        rows.append((run_id, name, parameter_kind(name), float(value), sigma, significant))
+    copy_rows(conn, "run_parameter", ("run_id", "name", "kind", "value", "sigma", "significant"),
+              [INT8, "text", "text", FLOAT8, FLOAT8, "bool"], rows)
+    return len(rows)
+
+
+def _check_points(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    cp = out.adjustment.check_points
+    index = {name: i for i, name in enumerate(out.adjustment.point_ids)}
+    rows = [(run_id, int(ids.point[index[p]]), *map(_f, d))
+            for p, d in zip(cp.point_ids, cp.differences, strict=True)]
+    copy_rows(conn, "run_check_point", ("run_id", "point_id", "dx", "dy", "dz"),
+              [INT8, INT8, FLOAT8, FLOAT8, FLOAT8], rows)
+    return len(rows)
+
+
+def _groups(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    """One row per group of the summary (its figures, in the group's unit)."""
+    rows = []
+    for g in out.summary["groups"]:
+        names = COMPONENTS[g["kind"]]
+        per = {k: {"xyz"[names.index(c)]: v for c, v in g[k].items()}
+               for k in ("n", "global_redundancy", "rms", "mean_mdb")}
+        rows.append((
+            run_id, archive_group(ids, g["name"]), g["name"], g["kind"], g["unit"],
+            sum(g["n"].values()), g["sigma_apriori"], g["sigma_verified"],
+            g["variance_factor"], g["redundancy_sum"],
+            *[per[k].get(c) for k in ("n", "global_redundancy", "rms", "mean_mdb")
+              for c in "xyz"],
+        ))
+    copy_rows(conn, "run_group", (
+        "run_id", "group_id", "name", "kind", "unit", "n", "sigma_apriori", "sigma_verified",
+        "variance_factor", "redundancy_sum", "n_x", "n_y", "n_z", "global_redundancy_x",
+        "global_redundancy_y", "global_redundancy_z", "rms_x", "rms_y", "rms_z", "mean_mdb_x",
+        "mean_mdb_y", "mean_mdb_z"),
+        [INT8, INT8, "text", "text", "text", "int4"] + [FLOAT8] * 4 + ["int4"] * 3
+        + [FLOAT8] * 9, rows)
+    return len(rows)
+
+
+def _iterations(conn: psycopg.Connection, run_id: int, out: RunOutcome) -> int:
+    from psycopg.types.json import Jsonb
+
+    rows: list[tuple[Any, ...]] = []
+    for stage in out.stages:
+        for h in stage.history:
+            rows.append((run_id, len(rows) + 1, stage.stage, stage.round, h.iteration,
+                         _f(h.cost), _f(h.sigma0), _f(h.step), _f(h.damping),
+                         Jsonb(stage.detail) if h is stage.history[-1] else None))
+    with conn.cursor() as cur:
+        cur.executemany(
+            "INSERT INTO atqc.run_iteration (run_id, seq, stage, round, iteration, cost, sigma0, "
+            "step, damping, detail) VALUES (%s, %s, %s, %s, %s, %s, %s, %s, %s, %s)", rows)
+    return len(rows)

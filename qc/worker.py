@@ -1,0 +1,195 @@
+"""``atqc worker``: claim queued runs, adjust them, write their results; repeat.
+
+The loop only talks to :mod:`qc.queue` and :mod:`qc.qcrun`; it never sees SQL. A heartbeat
+thread renews the claim's lease and publishes progress. A solver error fails that run for
+good (the block cannot be adjusted as configured); any other error fails the attempt and
+the run is queued again until its attempts are used up. A lost database connection is
+retried with back-off. SIGTERM (or SIGINT) gives the current run back to the queue and stops.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+import psycopg
+
+from qc import queue
+from qc.db import conninfo
+from qc.errors import AtqcError, DatabaseError
+from qc.queue import Claim
+
+WORKER_ROLE = "atqc_worker"
+
+
+class Stopping(BaseException):
+    """Raised in the main thread by SIGTERM / SIGINT."""
+
+
+class LeaseLost(AtqcError):
+    """Another worker took the run over (this worker's lease expired)."""
+
+
+def worker_url(url: str) -> str:
+    """The URL the worker connects with: ``ATQC_WORKER_DATABASE_URL``, else ``url`` as the
+    ``atqc_worker`` role (no password: the private cluster trusts local connections)."""
+    given = os.environ.get("ATQC_WORKER_DATABASE_URL")
+    if given:
+        return given
+    scheme, rest = url.split("://", 1)
+    host = rest.rsplit("@", 1)[-1]
+    return f"{scheme}://{WORKER_ROLE}@{host}"
+
+
+@dataclass
+class Progress:
+    """What the run is doing, published by the heartbeat (phase, iteration, sigma0, rounds)."""
+
+    values: dict[str, Any] = field(default_factory=lambda: {"phase": "claimed"})
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def update(self, **values: Any) -> None:
+        with self.lock:
+            self.values.update(values)
+
+    def snapshot(self) -> dict[str, Any]:
+        with self.lock:
+            return dict(self.values)
+
+
+Process = Callable[[str, Claim, Progress], None]
+"""Adjusts a claimed run and stores its results (calling :func:`queue.succeed` in the
+results' transaction): ``process(url, claim, progress)``."""
+
+
+@dataclass
+class Worker:
+    url: str
+    process: Process
+    lease_seconds: float = 60.0
+    poll_seconds: float = 1.0
+    name: str = field(default_factory=lambda: f"{socket.gethostname()}:{os.getpid()}")
+    log: Callable[[str], None] = print
+
+    def run(self, once: bool = False, drain: bool = False) -> int:
+        """Work until stopped (``once``: one run at most; ``drain``: until the queue is
+        empty). Returns the number of runs processed."""
+        done = 0
+        previous = _install_signal_handlers()
+        try:
+            while True:
+                claim = self._claim_with_backoff()
+                if claim is None:
+                    if once or drain:
+                        return done
+                    time.sleep(self.poll_seconds)
+                    continue
+                self._work(claim)
+                done += 1
+                if once:
+                    return done
+        except Stopping:
+            self.log(f"worker {self.name}: stopped")
+            return done
+        finally:
+            _restore_signal_handlers(previous)
+
+    def _connect(self) -> psycopg.Connection:
+        return psycopg.connect(conninfo(self.url), autocommit=True)
+
+    def _claim_with_backoff(self) -> Claim | None:
+        delay = 0.5
+        while True:
+            try:
+                with self._connect() as conn:
+                    return queue.claim(conn, self.name, self.lease_seconds)
+            except psycopg.OperationalError as exc:
+                self.log(f"worker {self.name}: database unavailable ({exc}); retry in {delay:g} s")
+                time.sleep(delay)
+                delay = min(delay * 2, 30.0)
+
+    def _work(self, claim: Claim) -> None:
+        self.log(f"worker {self.name}: run {claim.run_id} (block {claim.block_id}), "
+                 f"attempt {claim.attempt}/{claim.max_attempts}")
+        progress = Progress()
+        try:
+            with self._heartbeat(claim, progress):
+                self.process(self.url, claim, progress)
+            self.log(f"worker {self.name}: run {claim.run_id} succeeded")
+        except Stopping:
+            self._finish(lambda c: queue.release(c, claim))
+            self.log(f"worker {self.name}: run {claim.run_id} released")
+            raise
+        except LeaseLost:
+            self.log(f"worker {self.name}: run {claim.run_id}: lease lost, results discarded")
+        except Exception as exc:
+            final = is_final(exc)
+            message = str(exc) if final else _describe(exc)
+            status = self._finish(lambda c: queue.fail(c, claim, message, final))
+            self.log(f"worker {self.name}: run {claim.run_id} {status or 'lost'}: {message}")
+
+    def _finish(self, change: Callable[[psycopg.Connection], Any]) -> Any:
+        try:
+            with self._connect() as conn:
+                return change(conn)
+        except psycopg.OperationalError:
+            return None  # the lease expires and another attempt follows
+
+    @contextmanager
+    def _heartbeat(self, claim: Claim, progress: Progress) -> Iterator[None]:
+        stop = threading.Event()
+
+        def beat() -> None:
+            while not stop.wait(self.lease_seconds / 3):
+                try:
+                    with self._connect() as conn:
+                        if not queue.heartbeat(conn, claim, self.lease_seconds,
+                                               progress.snapshot()):
+                            return
+                except psycopg.OperationalError:
+                    continue
+
+        thread = threading.Thread(target=beat, name=f"heartbeat-{claim.run_id}", daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join()
+
+
+def is_final(exc: BaseException) -> bool:
+    """Errors that another attempt would repeat: the solver's own and atqc's domain errors
+    (not database errors, which may pass)."""
+    from solver.errors import SolverError
+
+    return isinstance(exc, SolverError) or (isinstance(exc, AtqcError)
+                                            and not isinstance(exc, DatabaseError))
+
+
+def _describe(exc: BaseException) -> str:
+    lines = traceback.format_exception(exc)
+    return f"{type(exc).__name__}: {exc}\n" + "".join(lines[-6:])
+
+
+def _raise_stopping(signum: int, frame: object) -> None:
+    raise Stopping(signal.Signals(signum).name)
+
+
+def _install_signal_handlers() -> dict[int, Any]:
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {s: signal.signal(s, _raise_stopping) for s in (signal.SIGTERM, signal.SIGINT)}
+
+
+def _restore_signal_handlers(previous: dict[int, Any]) -> None:
+    for s, handler in previous.items():
+        signal.signal(s, handler)
