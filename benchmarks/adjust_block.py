@@ -1,0 +1,172 @@
+"""Benchmark of the bundle block adjustment on simulated 1:13 000 blocks.
+
+    .venv/bin/python benchmarks/adjust_block.py [--sizes 100 400 1600 3400 10000]
+                                                [--ceres] [--seed 3]
+
+For every size: the simulator's block (Table 1 defaults of 1:13 000: ~37 tie points per
+photo, 12 photos per GCP, image sigma 4.4 um; GNSS centres with a shift per strip
+profile; Ebner's 12 additional parameters) adjusted to convergence: time, iterations, time
+per phase, peak memory. With ``--ceres`` also the tie-point + GNSS-prior problem (no
+control, no shift, no additional parameters) solved by this solver and by Ceres through
+pycolmap's pose-prior bundle adjuster (``pip install pycolmap==4.2.1``, benchmark only),
+from the same approximate values, and the ratio of the times.
+
+Every run is a separate process, so the peak memory (VmHWM, reset after the block is
+simulated) is that of the adjustment alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+LAYOUT = {100: (5, 20), 400: (10, 40), 1600: (20, 80), 3400: (34, 100), 10000: (50, 200)}
+
+
+def _peak_reset() -> None:
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def _peak_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _block(n: int, seed: int, gnss_only: bool) -> Any:
+    from solver.simulate import design_for_scale, simulate
+
+    strips, per = LAYOUT[n] if n in LAYOUT else (max(1, round(np.sqrt(n / 3))), 0)
+    if per == 0:
+        per = round(n / strips)
+    block = simulate(design_for_scale(13000, strips=strips, photos_per_strip=per,
+                                      seed=seed)).block
+    if gnss_only:
+        c = block.control
+        none = np.zeros(0, dtype=np.int64)
+        block = dataclasses.replace(
+            block, point_kind=tuple("tie" for _ in block.point_kind),
+            control=dataclasses.replace(c, point=none, xyz=c.xyz[:0], sigma=c.sigma[:0],
+                                        use=(), group=none))
+    return block
+
+
+def child_ours(n: int, seed: int, gnss_only: bool) -> dict[str, Any]:
+    from solver.adjust import adjust
+    from solver.config import AdjustmentConfig, GnssConfig, SelfCalibrationConfig
+
+    block = _block(n, seed, gnss_only)
+    if gnss_only:
+        cfg = AdjustmentConfig(gnss=GnssConfig(profile_model="none"))
+    else:
+        cfg = AdjustmentConfig(self_calibration=SelfCalibrationConfig("ebner12"),
+                               gnss=GnssConfig(profile_model="shift"))
+    _peak_reset()
+    t = time.perf_counter()
+    r = adjust(block, cfg)
+    seconds = time.perf_counter() - t
+    out: dict[str, Any] = dict(
+        photos=block.n_photos, points=int(r.point_adjusted.sum()),
+        image_obs=len(block.image.photo), unknowns=r.n_unknowns, redundancy=r.redundancy,
+        iterations=r.iterations, converged=r.converged, sigma0=r.sigma0, seconds=seconds,
+        phases=dataclasses.asdict(r.timings), peak_mb=_peak_mb(),
+        cost=r.history[-1].cost)
+    if gnss_only:
+        np.save(f"/tmp/atqc-bench-centres-{n}-{seed}.npy", r.exterior_orientation[:, :3])
+    return out
+
+
+def child_ceres(n: int, seed: int, direct: bool) -> dict[str, Any]:
+    sys.path.insert(0, str(Path(__file__).parent))
+    import ceres_bridge
+
+    block = _block(n, seed, gnss_only=True)
+    _peak_reset()
+    t = time.perf_counter()
+    run = ceres_bridge.solve(block, float(block.image.sigma[0, 0]), block.photo_eo,
+                             block.point_xyz, direct_sparse=direct)
+    seconds = time.perf_counter() - t
+    ours = Path(f"/tmp/atqc-bench-centres-{n}-{seed}.npy")
+    diff = float(np.abs(np.load(ours) - run.centres).max()) if ours.exists() else None
+    return dict(seconds=seconds, solve_seconds=run.seconds, iterations=run.iterations,
+                cost=2 * run.final_cost, termination=run.termination, peak_mb=_peak_mb(),
+                max_centre_difference_m=diff)
+
+
+def _run(kind: str, n: int, seed: int) -> dict[str, Any]:
+    cmd = [sys.executable, __file__, "--child", kind, str(n), "--seed", str(seed)]
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        return {"error": out.stderr.strip().splitlines()[-1] if out.stderr else "failed"}
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    return result
+
+
+def _print_ours(n: int, r: dict[str, Any]) -> None:
+    if "error" in r:
+        print(f"{n:>6} photos: {r['error']}")
+        return
+    p = r["phases"]
+    print(f"{r['photos']:>6} {r['points']:>7} {r['image_obs']:>8} {r['iterations']:>4} "
+          f"{r['seconds']:>8.2f} {p['setup']:>6.2f} {p['jacobian']:>6.2f} {p['schur']:>6.2f} "
+          f"{p['factorization']:>7.2f} {p['back_substitution']:>6.2f} {p['residuals']:>6.2f} "
+          f"{r['peak_mb']:>8.0f} {r['sigma0']:>7.4f}", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[100, 400, 1600, 3400])
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--ceres", action="store_true")
+    ap.add_argument("--child", nargs=2, metavar=("KIND", "N"))
+    args = ap.parse_args()
+    if args.child:
+        kind, n = args.child[0], int(args.child[1])
+        if kind == "ceres":
+            res = child_ceres(n, args.seed, direct=False)
+        elif kind == "ceres-direct":
+            res = child_ceres(n, args.seed, direct=True)
+        else:
+            res = child_ours(n, args.seed, gnss_only=kind == "gnss-only")
+        print(json.dumps(res))
+        return
+    print("Full model: GNSS shift per strip, Ebner 12 APs, control (1:13 000, Table 1)")
+    print(f"{'photos':>6} {'points':>7} {'img obs':>8} {'it':>4} {'total s':>8} {'setup':>6} "
+          f"{'jacob':>6} {'schur':>6} {'factor':>7} {'back':>6} {'resid':>6} {'peak MB':>8} "
+          f"{'sigma0':>7}")
+    for n in args.sizes:
+        _print_ours(n, _run("full", n, args.seed))
+    if not args.ceres:
+        return
+    print("\nTie points + GNSS priors only (same problem, same approximations)")
+    print(f"{'photos':>6} {'ours s':>7} {'it':>3} {'MB':>6} | {'ceres s':>8} {'it':>4} "
+          f"{'MB':>6} {'ours/ceres':>10} | {'ceres direct s':>14} {'ratio':>6} "
+          f"| {'max dX0 m':>9}")
+    for n in args.sizes:
+        ours = _run("gnss-only", n, args.seed)
+        ceres = _run("ceres", n, args.seed)
+        direct = _run("ceres-direct", n, args.seed)
+        if any("error" in r for r in (ours, ceres, direct)):
+            print(f"{n:>6}: {ours.get('error')} {ceres.get('error')} {direct.get('error')}")
+            continue
+        print(f"{n:>6} {ours['seconds']:>7.2f} {ours['iterations']:>3} {ours['peak_mb']:>6.0f} | "
+              f"{ceres['seconds']:>8.2f} {ceres['iterations']:>4} {ceres['peak_mb']:>6.0f} "
+              f"{ours['seconds'] / ceres['seconds']:>10.2f} | {direct['seconds']:>14.2f} "
+              f"{ours['seconds'] / direct['seconds']:>6.2f} | "
+              f"{ceres['max_centre_difference_m']:>9.1e}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
