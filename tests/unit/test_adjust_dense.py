@@ -22,6 +22,8 @@ CASES: dict[str, dict[str, Any]] = {
                                             boresight="profile", profile="shift", fix=True),
     "physical+shift": dict(design=dict(photos_per_gcp=4), sc="physical", boresight="none",
                            profile="shift"),
+    "two cameras, ebner12": dict(design=dict(photos_per_gcp=3), sc="ebner12",
+                                  boresight="none", profile="shift", cameras=2),
     "gruen44": dict(design=dict(photos_per_gcp=3, strips=3), sc="gruen44", boresight="none",
                     profile="shift"),
 }
@@ -32,6 +34,10 @@ def _block(case: dict[str, Any]) -> Block:
                                   tie_points_per_photo=18)
     design.update(case["design"])
     block = simulate(BlockDesign(**design)).block
+    if case.get("cameras") == 2:
+        twin = dataclasses.replace(block.cameras[0], name="twin")
+        block = dataclasses.replace(block, cameras=(block.cameras[0], twin),
+                                    photo_camera=np.arange(block.n_photos) % 2)
     if case.get("fix"):
         sigma = block.control.sigma.copy()
         sigma[0] = 0.0

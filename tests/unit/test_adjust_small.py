@@ -124,3 +124,22 @@ def test_summary_has_the_documented_fields() -> None:
     for key in ("sigma_verified", "variance_factor", "global_redundancy"):
         assert kinds["gnss"][key] is None
     assert "NaN" not in text
+
+
+def test_estimated_lever_arm_is_recovered() -> None:
+    # Photos flown back and forth (kappa 0 / pi) separate the lever arm from the centres.
+    eo, xyz = strip_eo(4, base=300.0), grid_points(4, spacing=250.0)
+    eo[:, 5] = [0.0, np.pi, 0.0, np.pi]
+    lever = np.array([0.4, -0.25, 1.6])
+    from solver.geometry import rotation_matrix
+
+    gnss = eo[:, :3] + np.einsum("kij,j->ki", rotation_matrix(eo[:, 3:]), lever)
+    fixed = ("full", (0.0, 0.0, 0.0))
+    block = perturbed(hand_block(eo, xyz, {0: fixed, 3: fixed, 12: fixed, 15: fixed},
+                                 gnss=gnss, profile_model="none"), angle=0.003)
+    cfg = dataclasses.replace(TIGHT, gnss=GnssConfig(lever_arm="estimated"))
+    r = adjust(block, cfg)
+    values = dict(zip(r.global_names, r.global_values, strict=True))
+    got = [values[f"lever_arm[cam].{a}"] for a in "xyz"]
+    np.testing.assert_allclose(got, lever, atol=1e-7)
+    np.testing.assert_allclose(r.exterior_orientation[:, :3], eo[:, :3], atol=1e-7)
