@@ -13,8 +13,9 @@ step is recomputed from the same linearization, up to 12 times.
 
 Convergence: the iteration stops when the largest correction, in units of its conditional
 standard deviation, max_i |dx_i| sqrt(N_ii), is below ``config.tolerance`` (default 1e-3),
-or when the cost changes by less than 1e-14 relative (nothing left to gain at machine
-precision). Otherwise after ``config.max_iterations`` (the result says ``converged=False``).
+or when the cost changes by less than 1e-14 relative while the correction no longer
+shrinks (at least halving), i.e. the iteration has reached the rounding-noise floor.
+Otherwise it stops after ``config.max_iterations`` (the result says ``converged=False``).
 """
 
 from __future__ import annotations
@@ -89,14 +90,16 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
                                 lambda c: prep.layout.camera_side_name(c, block.photo_ids))
     clock.add("setup", t)
     history: list[IterationRecord] = []
-    converged, damping = False, 0.0
+    converged, damping, previous = False, 0.0, float("inf")
     for it in range(1, cfg.max_iterations + 1):
         step = _iterate(builder, factor, lin, state, damping, clock, first=it == 1)
         history.append(IterationRecord(it, step.cost, _sigma0(step.cost, redundancy),
                                        step.normalized, step.norm, step.damping, step.trials))
         state = step.state
-        done = step.normalized < cfg.tolerance or abs(lin.cost - step.cost) <= 1e-14 * lin.cost
-        if done:
+        stalled = (abs(lin.cost - step.cost) <= 1e-14 * lin.cost
+                   and step.normalized > 0.5 * previous)
+        previous = step.normalized
+        if step.normalized < cfg.tolerance or stalled:
             converged = True
             break
         damping = step.damping / 10 if step.damping > 1e-6 else 0.0

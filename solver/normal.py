@@ -60,6 +60,16 @@ def _sum_by(index: IntArray, values: FloatArray, n: int) -> FloatArray:
     return out.reshape((n, *shape))
 
 
+def _sum_sorted(index: IntArray, values: FloatArray, n: int) -> FloatArray:
+    """Like :func:`_sum_by` for ``index`` sorted ascending (contiguous segments)."""
+    out = np.zeros((n, *values.shape[1:]))
+    if len(index) == 0:
+        return out
+    starts = np.flatnonzero(np.r_[True, index[1:] != index[:-1]])
+    out[index[starts]] = np.add.reduceat(values, starts, axis=0)
+    return out
+
+
 def _segment_pairs(order: IntArray, key_sorted: IntArray) -> tuple[IntArray, IntArray]:
     """All ordered pairs (a, b) of rows sharing a key, given rows ``order`` sorted by key."""
     if len(order) == 0:
@@ -239,9 +249,8 @@ def _linearize(bld: ReducedSystemBuilder, s: State) -> Linearization:
     n_ee, b_e = _weighted_normal(j_eo, img.weight, v_img)
     n_c = lay.n_camera_side
     b_cam = np.zeros(n_c)
-    np.add.at(b_cam, lay.eo_columns(np.arange(lay.n_photos)).ravel(),
-              _sum_by(img.photo, b_e, lay.n_photos).ravel())
-    u = pat.accumulate(0, _sum_by(img.photo, n_ee, lay.n_photos))
+    b_cam[: 6 * lay.n_photos] = _sum_sorted(img.photo, b_e, lay.n_photos).ravel()
+    u = pat.accumulate(0, _sum_sorted(img.photo, n_ee, lay.n_photos))
     if bld.n_ap:
         u += _ap_normals(bld, img, j_eo, j_ap, v_img, b_cam)
     v_g, j_g = gnss_jacobian(s, o.gnss)
@@ -263,8 +272,9 @@ def _linearize(bld: ReducedSystemBuilder, s: State) -> Linearization:
 
 
 def _scatter(b: FloatArray, cols: IntArray, values: FloatArray) -> None:
+    """b[cols] += values, summing repeated columns; -1 columns are skipped."""
     ok = cols >= 0
-    np.add.at(b, cols[ok], values[ok])
+    b += np.bincount(cols[ok], weights=values[ok], minlength=len(b))
 
 
 def _ap_normals(bld: ReducedSystemBuilder, img: ImageTerms, j_eo: FloatArray, j_ap: FloatArray,
@@ -272,7 +282,7 @@ def _ap_normals(bld: ReducedSystemBuilder, img: ImageTerms, j_eo: FloatArray, j_
     lay, pat = bld.layout, bld.pattern
     wj_ap = j_ap * img.weight[:, :, None]
     n_ae = np.matmul(wj_ap.transpose(0, 2, 1), j_eo)
-    u = pat.accumulate(1, _sum_by(img.photo, n_ae, lay.n_photos))
+    u = pat.accumulate(1, _sum_sorted(img.photo, n_ae, lay.n_photos))
     n_cam = len(lay.ap_index)
     n_aa = np.zeros((n_cam, bld.n_ap, bld.n_ap))
     b_a = -np.einsum("kri,kr->ki", wj_ap, v_img)
