@@ -11,7 +11,12 @@ Choices made here (documented for users):
   number are 0);
 - check points' control rows are not observations; the points are intersected from their
   rays and compared afterwards;
-- a free network uses neither control, GNSS nor IMU observations.
+- a free network uses neither control, GNSS nor IMU observations;
+- in a block CRS other than a local frame, control components (horizontal / vertical) are
+  taken along the axes of the local tangent frame, which differ from the map axes at a
+  point by its distance from the block centre over the earth radius (1.6e-3 rad at
+  10 km): a horizontal-only control point there constrains a direction tilted by that
+  angle.
 """
 
 from __future__ import annotations
@@ -137,7 +142,9 @@ def _validate(block: Block) -> None:
     key = img.photo * max(block.n_points, 1) + img.point
     if len(np.unique(key)) != len(key):
         raise BlockError("a point is measured more than once in one photo")
-    for name, arr in (("image xy", img.xy), ("image sigma", img.sigma)):
+    arrays = (("image xy", img.xy), ("image sigma", img.sigma), ("GNSS xyz", block.gnss.xyz),
+              ("IMU attitudes", block.imu.opk))
+    for name, arr in arrays:
         if not np.all(np.isfinite(arr)):
             raise BlockError(f"{name} has non-finite values")
     if np.any(img.sigma <= 0):
@@ -287,6 +294,11 @@ def _control_terms(block: Block, observed: BoolArray, frame: LocalFrame) -> Cont
     if len(rows) == 0:
         z = np.zeros(0, dtype=np.int64)
         return ControlTerms(z, z, z, np.zeros(0), np.zeros(0))
+    given = c.xyz[rows, comp]
+    if not np.all(np.isfinite(given)):
+        bad = rows[~np.isfinite(given)]
+        raise BlockError("control coordinates missing for a used component: points "
+                         + _named(block.point_ids, c.point[bad]))
     xyz = np.where(np.isfinite(c.xyz[rows]), c.xyz[rows], 0.0)
     if not frame.is_identity:
         xyz = _control_local(block, rows, frame)

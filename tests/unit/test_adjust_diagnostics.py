@@ -167,3 +167,11 @@ def test_additional_parameters_without_support_are_named() -> None:
     with pytest.raises(UndeterminableParameterError, match=r"ap\[cam\]\.a") as info:
         adjust(block, cfg)
     assert len(info.value.parameters) > 0
+
+
+def test_missing_control_component_is_a_block_error() -> None:
+    block = _block()
+    xyz = block.control.xyz.copy()
+    xyz[1, 2] = np.nan
+    with pytest.raises(BlockError, match="pt3"):
+        adjust(dataclasses.replace(block, control=dataclasses.replace(block.control, xyz=xyz)))
