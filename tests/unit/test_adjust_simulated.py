@@ -60,3 +60,20 @@ def test_errors_match_the_a_posteriori_precision() -> None:
         assert 0.3 < np.mean(err**2) < 2.5
     assert np.max(np.abs(err_p)) < 5.0
     assert r.sigma0 == pytest.approx(dense.sigma0, rel=1e-9)
+
+
+def test_block_in_a_projected_crs_is_adjusted_in_the_local_frame_and_returned() -> None:
+    # EPSG:2180 (map scale ~0.9993 off the central meridian), noise-free observations:
+    # the adjusted values in the block CRS are the true ones.
+    sim = simulate(BlockDesign(strips=3, photos_per_strip=6, imu=True, seed=1,
+                               tie_points_per_photo=20, epsg_centre=(500000.0, 400000.0)),
+                   noise=False)
+    r = adjust(sim.block, AdjustmentConfig(tolerance=1e-8))
+    assert not r.frame.is_identity
+    assert r.sigma0 < 1e-6
+    np.testing.assert_allclose(r.exterior_orientation[:, :3], sim.truth.photo_eo[:, :3],
+                               atol=1e-5)
+    np.testing.assert_allclose(r.exterior_orientation[:, 3:], sim.truth.photo_eo[:, 3:],
+                               atol=1e-8)
+    ok = r.point_adjusted
+    np.testing.assert_allclose(r.point_xyz[ok], sim.truth.point_xyz[ok], atol=1e-5)
