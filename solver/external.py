@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from solver.reliability import BoolArray, Cofactors, FloatArray, IntArray, LinearizedObservations
-from solver.selinv import lookup_entry
+from solver.selinv import lookup_entry, single_threaded_blas
 
 
 @njit(cache=True)
@@ -176,9 +176,10 @@ def external_reliability(
         gpos, qg = global_columns(obs, cof.factor)
         ph_ptr, ph_points = _photo_points(obs)
         st, sn, rp, ri, pp, z = cof.selected.kernel_arrays()
-        camera_rows_effect(cam_rows, f, obs.cols, obs.jac, obs.photo, ph_ptr, ph_points, cp.ptr,
-                           cp.columns, cp.wv, centre, photo, gpos, qg,
-                           cof.selected.inverse_perm, st, sn, rp, ri, pp, z, out_c, out_p)
+        with single_threaded_blas():
+            camera_rows_effect(cam_rows, f, obs.cols, obs.jac, obs.photo, ph_ptr, ph_points, cp.ptr,
+                               cp.columns, cp.wv, centre, photo, gpos, qg,
+                               cof.selected.inverse_perm, st, sn, rp, ri, pp, z, out_c, out_p)
     pt_rows = np.flatnonzero(want & (obs.point >= 0) & (obs.cols < 0).all(axis=1))
     point_rows_effect(pt_rows.astype(np.int64), f, obs.point, obs.jac_point, cof.point_blocks,
                       cp.ptr, cp.columns, cp.h, centre, photo, out_c, out_p)

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 from sksparse.cholmod import cholesky
 
 from solver import reliability_kernels as kern
-from solver.selinv import SelectedInverse, selected_inversion
+from solver.selinv import SelectedInverse, selected_inversion, single_threaded_blas
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -213,12 +213,13 @@ def cofactors(obs: LinearizedObservations, factor: Any | None = None) -> Cofacto
     qpp = np.zeros((obs.n_points, 3, 3))
     wv = np.zeros(3 * sup_idx.shape[0])
     h = np.zeros(3 * sup_idx.shape[0])
-    kern.point_pass(ptr, order, cols, jac, np.ascontiguousarray(obs.jac_point, dtype=np.float64),
-                    weight, sup_ptr, sup_idx, sel.inverse_perm, st, sn, rp, ri, pp, z, aqa, qpp,
-                    wv, h)
     others = np.flatnonzero(obs.point < 0)
-    kern.camera_pass(others.astype(np.int64), cols, jac, obs.active, sel.inverse_perm, st, sn, rp,
-                     ri, pp, z, aqa)
+    with single_threaded_blas():
+        kern.point_pass(ptr, order, cols, jac,
+                        np.ascontiguousarray(obs.jac_point, dtype=np.float64), weight, sup_ptr,
+                        sup_idx, sel.inverse_perm, st, sn, rp, ri, pp, z, aqa, qpp, wv, h)
+        kern.camera_pass(others.astype(np.int64), cols, jac, obs.active, sel.inverse_perm, st,
+                         sn, rp, ri, pp, z, aqa)
     _rejected_rows(obs, sel, qpp, aqa)
     diag = kern.camera_diagonal(sel.inverse_perm, st, sn, rp, ri, pp, z)
     return Cofactors(factor, sel, diag, qpp, aqa, PointCoupling(sup_ptr, sup_idx, wv, h))

@@ -37,17 +37,46 @@ def _gather(
     z: FloatArray,
     strict: bool,
 ) -> FloatArray:
-    """Q_cc[support, support]; outside the pattern: error when ``strict``, else NaN."""
+    """Q_cc[support, support]; outside the pattern: error when ``strict``, else NaN.
+
+    The support is visited in the factor's order, so the rows wanted in a column increase:
+    each is found next to the previous one (the unknowns of one photo are adjacent) or by
+    a binary search over the rest of the column.
+    """
     ns = support.shape[0]
     q = np.empty((ns, ns), dtype=np.float64)
+    pidx = np.empty(ns, dtype=np.int64)
     for a in range(ns):
-        ia = iperm[support[a]]
-        for b in range(a + 1):
-            v = lookup_entry(ia, iperm[support[b]], start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
-            if strict and np.isnan(v):
-                raise ValueError("covariance entry outside the factor's pattern")
-            q[a, b] = v
-            q[b, a] = v
+        pidx[a] = iperm[support[a]]
+    order = np.argsort(pidx)
+    for a in range(ns):
+        oa = order[a]
+        c = pidx[oa]
+        t = sn_of[c]
+        ft, nst = start[t], start[t + 1] - start[t]
+        lo, hi = rows_ptr[t] + nst, rows_ptr[t + 1]
+        base = pan_ptr[t] - rows_ptr[t] * nst + (c - ft)
+        pos = lo
+        for b in range(a, ns):
+            ob = order[b]
+            r = pidx[ob]
+            if r < ft + nst:
+                v = z[pan_ptr[t] + (r - ft) * nst + (c - ft)]
+            else:
+                if pos < hi and rows_idx[pos] != r:
+                    if pos + 1 < hi and rows_idx[pos + 1] == r:
+                        pos += 1
+                    else:
+                        pos = pos + np.searchsorted(rows_idx[pos:hi], r)
+                if pos < hi and rows_idx[pos] == r:
+                    v = z[base + pos * nst]
+                else:
+                    if strict:
+                        raise ValueError("covariance entry outside the factor's pattern")
+                    v = np.nan
+                    pos = lo
+            q[oa, ob] = v
+            q[ob, oa] = v
     return q
 
 
@@ -125,21 +154,46 @@ def point_pass(
         for d in range(3):
             if v[d, d] == 0.0:
                 v[d, d] = 1.0  # a fixed component: no unknown, no covariance
-        vinv = np.linalg.inv(v)
+        vinv = _inverse3(v)
         qss = _gather(support, iperm, start, sn_of, rows_ptr, rows_idx, pan_ptr, z, True)
         wv = w @ vinv
         h = qss @ wv
         qpp[k] = vinv + wv.T @ h
         wv_out[3 * sup_ptr[k] : 3 * sup_ptr[k + 1]] = wv.ravel()
         h_out[3 * sup_ptr[k] : 3 * sup_ptr[k + 1]] = h.ravel()
+        b = np.empty(ns)
         for i in rows:
-            ap = np.ascontiguousarray(jac_point[i])
-            b = -(wv @ ap)
+            ap = jac_point[i]
+            for a in range(ns):
+                b[a] = -(wv[a, 0] * ap[0] + wv[a, 1] * ap[1] + wv[a, 2] * ap[2])
             for t in range(width):
                 c = cols[i, t]
                 if c >= 0 and jac[i, t] != 0.0:
                     b[loc[c]] += jac[i, t]
-            aqa[i] = ap @ (vinv @ ap) + b @ (qss @ b)
+            total = 0.0
+            for d in range(3):
+                for e in range(3):
+                    total += ap[d] * vinv[d, e] * ap[e]
+            for a in range(ns):
+                acc = 0.0
+                for e in range(ns):
+                    acc += qss[a, e] * b[e]
+                total += b[a] * acc
+            aqa[i] = total
+
+
+@njit(cache=True)
+def _inverse3(v: FloatArray) -> FloatArray:
+    """Inverse of a symmetric positive-definite 3x3 matrix by the adjugate."""
+    co = np.empty((3, 3))
+    co[0, 0] = v[1, 1] * v[2, 2] - v[1, 2] * v[1, 2]
+    co[0, 1] = co[1, 0] = v[0, 2] * v[1, 2] - v[0, 1] * v[2, 2]
+    co[0, 2] = co[2, 0] = v[0, 1] * v[1, 2] - v[0, 2] * v[1, 1]
+    co[1, 1] = v[0, 0] * v[2, 2] - v[0, 2] * v[0, 2]
+    co[1, 2] = co[2, 1] = v[0, 1] * v[0, 2] - v[0, 0] * v[1, 2]
+    co[2, 2] = v[0, 0] * v[1, 1] - v[0, 1] * v[0, 1]
+    det = v[0, 0] * co[0, 0] + v[0, 1] * co[0, 1] + v[0, 2] * co[0, 2]
+    return co / det
 
 
 @njit(cache=True)

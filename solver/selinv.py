@@ -20,17 +20,53 @@ The result is indexed in the original (unpermuted) order of A.
 
 from __future__ import annotations
 
+import ctypes
+import glob
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+import scipy
 import scipy.sparse as sp
 from numba import njit
 from numba.typed import List
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+
+
+def _scipy_openblas() -> Any | None:
+    """scipy's bundled OpenBLAS (the BLAS numba's np.dot calls), if it can be found."""
+    libs = os.path.join(os.path.dirname(os.path.dirname(scipy.__file__)), "scipy.libs")
+    for path in glob.glob(os.path.join(libs, "libscipy_openblas*.so")):
+        try:
+            lib = ctypes.CDLL(path)
+            lib.scipy_openblas_get_num_threads.restype = ctypes.c_int
+            return lib
+        except (OSError, AttributeError):
+            continue
+    return None
+
+
+@contextmanager
+def single_threaded_blas() -> Iterator[None]:
+    """Run BLAS on one thread: the supernodal panels are small (tens to hundreds of rows),
+    where threads cost more than they give, and on a shared machine oversubscribed
+    OpenBLAS threads slow the inversion down several times."""
+    lib = _scipy_openblas()
+    if lib is None:
+        yield
+        return
+    before = int(lib.scipy_openblas_get_num_threads())
+    lib.scipy_openblas_set_num_threads(1)
+    try:
+        yield
+    finally:
+        lib.scipy_openblas_set_num_threads(before)
 
 
 @njit(cache=True)
@@ -376,7 +412,8 @@ def selected_inversion(factor: Any) -> SelectedInverse:
     lpan = _fill_panels(
         indptr, indices, lower.data.astype(np.float64), start, rows_ptr, rows_idx, pan_ptr, n
     )
-    values = _takahashi(start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan)
+    with single_threaded_blas():
+        values = _takahashi(start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan)
     perm = np.asarray(factor.P(), dtype=np.int64)
     inverse_perm = np.empty_like(perm)
     inverse_perm[perm] = np.arange(n, dtype=np.int64)
