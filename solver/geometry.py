@@ -100,16 +100,21 @@ def collinearity_jacobian(
     opk: FloatArray,
     xyz: FloatArray,
     principal_distance: float | FloatArray,
+    *,
+    rotation: FloatArray | None = None,
+    derivatives: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Projection and its partial derivatives, row by row.
 
     Returns ``(xy_reduced, d_eo, d_point)``: ``xy_reduced`` (k, 2) = -c (u, v) / w (the image
     coordinates relative to the principal point), ``d_eo`` (k, 2, 6) the derivatives with respect
     to X0, Y0, Z0, omega, phi, kappa and ``d_point`` (k, 2, 3) with respect to X, Y, Z.
+    ``rotation`` (k, 3, 3) and ``derivatives`` (k, 3, 3, 3), when given, replace the ones
+    computed from ``opk`` (e.g. computed once per photo and gathered per row).
     """
     opk = np.atleast_2d(opk)
-    r = rotation_matrix(opk).reshape(-1, 3, 3)
-    dr = rotation_derivatives(opk)
+    r = rotation_matrix(opk).reshape(-1, 3, 3) if rotation is None else rotation
+    dr = rotation_derivatives(opk) if derivatives is None else derivatives
     d = np.asarray(xyz) - np.asarray(centre)
     uvw = np.einsum("kji,kj->ki", r, d)
     c = np.broadcast_to(np.asarray(principal_distance, dtype=np.float64), (len(d),))

@@ -110,7 +110,7 @@ def _take(values: FloatArray, index: IntArray) -> FloatArray:
 
 def image_residuals(s: State, t: ImageTerms) -> FloatArray:
     """Residuals (k, 2) [mm] of the image coordinates."""
-    r = rotation_matrix(s.eo[t.photo, 3:]).reshape(-1, 3, 3)
+    r = rotation_matrix(s.eo[:, 3:]).reshape(-1, 3, 3)[t.photo]
     xy = project(s.eo[t.photo, :3], r, s.xyz[t.point], t.principal_distance, (0.0, 0.0))
     return xy + t.principal_point + _ap_term(s, t) - t.xy
 
@@ -123,8 +123,11 @@ def _ap_term(s: State, t: ImageTerms) -> FloatArray:
 
 def image_jacobian(s: State, t: ImageTerms) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Residuals (k, 2), d/dEO (k, 2, 6) and d/dpoint (k, 2, 3); d/dAP is ``t.ap_design``."""
+    r = rotation_matrix(s.eo[:, 3:]).reshape(-1, 3, 3)
+    dr = rotation_derivatives(s.eo[:, 3:])
     xy, d_eo, d_point = collinearity_jacobian(
-        s.eo[t.photo, :3], s.eo[t.photo, 3:], s.xyz[t.point], t.principal_distance)
+        s.eo[t.photo, :3], s.eo[t.photo, 3:], s.xyz[t.point], t.principal_distance,
+        rotation=r[t.photo], derivatives=dr[t.photo])
     v = xy + t.principal_point + _ap_term(s, t) - t.xy
     return v, d_eo, d_point
 
