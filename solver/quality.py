@@ -145,6 +145,7 @@ def quality_control(
     vces: list[VceResult] = []
     snoops: list[SnoopingResult] = []
     obs, factor = adj.rows, camera_factor(adj.last.normal)
+    cof = None
     if snooping:
         first, _ = analyze(obs, factor, settings)
         scale = robust_scale(obs, first)
@@ -153,22 +154,23 @@ def quality_control(
         new = np.zeros(n, bool)
         if snooping:
             sn = data_snooping(_at_scale(adj, scale), active, settings, multiple, tau,
-                               first=(obs, factor))
+                               first=(obs, factor), first_cofactors=cof)
             snoops.append(sn)
-            obs, factor = sn.observations, sn.factor
+            obs, factor, cof = sn.observations, sn.factor, sn.cofactors
             new = (sn.rejected_round >= 0) & (rounds < 0)
             rounds[new] = sn.rejected_round[new] + max(int(rounds.max()), 0)
             active = rounds < 0
         vce = variance_component_estimation(adj, adj.n_groups, active, scale, threshold,
-                                            settings=settings, first=(obs, factor))
+                                            settings=settings, first=(obs, factor),
+                                            first_cofactors=cof)
         vces.append(vce)
-        scale, obs, factor = vce.scale, vce.observations, vce.factor
+        scale, obs, factor, cof = vce.scale, vce.observations, vce.factor, vce.cofactors
         if not snooping or (not new.any() and len(vce.history) == 1):
             break
     verified = vces[-1].sigma_verified
     t1 = time.perf_counter()
     result, _ = analyze(obs, factor, settings, rejected_round=rounds, verified=verified,
-                        external=external)
+                        external=external, precomputed=cof)
     t2 = time.perf_counter()
     return QualityControlResult(adj.last, result, obs, scale, verified, tuple(vces),
                                 tuple(snoops), rounds, adj.calls + 1,

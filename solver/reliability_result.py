@@ -224,15 +224,17 @@ def analyze(
     rejected_round: IntArray | None = None,
     verified: FloatArray | None = None,
     external: str | bool = False,
+    precomputed: Cofactors | None = None,
 ) -> tuple[ReliabilityResult, Cofactors]:
     """Every statistic of :class:`ReliabilityResult` for ``obs`` (residual None: predict).
 
     ``external``: "local" (or True) adds the effect of an undetected MDB of every control,
     GNSS and IMU row on the centres (neighbourhood maximum) and points (of its photo / its
     own point); "exact" the maxima over all centres and points by solves
-    (:mod:`solver.external`); False: not computed (NaN).
+    (:mod:`solver.external`); False: not computed (NaN). ``precomputed``: the cofactors of
+    this very ``obs`` (same weights and active rows), to skip their computation.
     """
-    cof = cofactors(obs, factor)
+    cof = precomputed if precomputed is not None else cofactors(obs, factor)
     r = redundancy_numbers(obs, cof)
     n = int(obs.active.sum())
     u = count_unknowns(obs)

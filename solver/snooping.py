@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from solver.reliability import BoolArray, IntArray, LinearizedObservations
+from solver.reliability import BoolArray, Cofactors, IntArray, LinearizedObservations
 from solver.reliability_result import (
     DEFAULT_SETTINGS,
     ReliabilityResult,
@@ -59,6 +59,7 @@ class SnoopingResult:
     result: ReliabilityResult
     multiple: bool
     tau: bool
+    cofactors: Cofactors
 
 
 def _statistic(result: ReliabilityResult, tau: bool) -> tuple[np.ndarray, float]:
@@ -117,16 +118,17 @@ def data_snooping(
     tau: bool = False,
     max_rounds: int = 10_000,
     first: tuple[LinearizedObservations, Any | None] | None = None,
+    first_cofactors: Cofactors | None = None,
 ) -> SnoopingResult:
     """Reject, re-adjust and repeat until no testable |w| (or |tau|) exceeds the critical
     value. ``adjust(active) -> (observations, factor or None)``; ``first`` may hand in the
-    adjustment of ``active`` already computed."""
+    adjustment of ``active`` already computed (and ``first_cofactors`` its cofactors)."""
     obs, factor = first if first is not None else adjust(
         active if active is not None else np.ones(0, bool))
     act = obs.active.copy() if active is None else active.copy()
     rounds_of = np.full(obs.n_rows, -1, np.int64)
     history: list[SnoopingRound] = []
-    result, cof = analyze(obs, factor, settings)
+    result, cof = analyze(obs, factor, settings, precomputed=first_cofactors)
     for rnd in range(1, max_rounds + 1):
         stat, crit = _statistic(result, tau)
         rows = _pick(obs, np.where(act, stat, np.nan), crit, multiple)
@@ -140,5 +142,7 @@ def data_snooping(
         history.append(SnoopingRound(rnd, rows, float(np.nanmax(stat[rows])), crit, dropped))
         obs, factor = adjust(act)
         result, cof = analyze(obs, factor, settings, rejected_round=rounds_of)
-    result, cof = analyze(obs, cof.factor, settings, rejected_round=rounds_of)
-    return SnoopingResult(rounds_of, tuple(history), obs, cof.factor, result, multiple, tau)
+    if not history:
+        result, cof = analyze(obs, cof.factor, settings, rejected_round=rounds_of,
+                              precomputed=cof)
+    return SnoopingResult(rounds_of, tuple(history), obs, cof.factor, result, multiple, tau, cof)

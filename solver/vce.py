@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from solver.reliability import BoolArray, FloatArray, LinearizedObservations
+from solver.reliability import BoolArray, Cofactors, FloatArray, LinearizedObservations
 from solver.reliability_result import DEFAULT_SETTINGS, ReliabilityResult, TestSettings, analyze
 
 Adjuster = Callable[[FloatArray, BoolArray | None], tuple[LinearizedObservations, Any | None]]
@@ -54,6 +54,7 @@ class VceResult:
     observations: LinearizedObservations
     factor: Any | None
     result: ReliabilityResult
+    cofactors: Cofactors
 
 
 def variance_factors(obs: LinearizedObservations, r: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -102,19 +103,23 @@ def variance_component_estimation(
     max_iterations: int = 20,
     settings: TestSettings = DEFAULT_SETTINGS,
     first: tuple[LinearizedObservations, Any | None] | None = None,
+    first_cofactors: Cofactors | None = None,
 ) -> VceResult:
     """Iterate s_k^2 = v_k^T P_k v_k / r_k, sigma_k *= s_k until |s_k - 1| <= threshold.
 
-    ``first`` may hand in the adjustment at ``scale`` and ``active`` already computed."""
+    ``first`` may hand in the adjustment at ``scale`` and ``active`` already computed
+    (``first_cofactors``: its cofactors)."""
     sc = np.ones(n_groups) if scale is None else np.asarray(scale, dtype=np.float64).copy()
     history: list[VceIteration] = []
     converged = False
     for it in range(1, max_iterations + 1):
+        pre = None
         if it == 1 and first is not None:
             obs, factor = first
+            pre = first_cofactors
         else:
             obs, factor = adjust(sc, active)
-        result, cof = analyze(obs, factor, settings)
+        result, cof = analyze(obs, factor, settings, precomputed=pre)
         s2, rk = variance_factors(obs, result.observations.redundancy)
         history.append(VceIteration(it, sc.copy(), s2, rk, result.precision.sigma0))
         s = np.sqrt(s2)
@@ -123,4 +128,4 @@ def variance_component_estimation(
             break
         sc = sc * np.where(np.isfinite(s), s, 1.0)
     return VceResult(converged, threshold, sc, _verified(obs), tuple(history), obs, cof.factor,
-                     result)
+                     result, cof)
