@@ -287,8 +287,9 @@ def _ap_normals(bld: ReducedSystemBuilder, img: ImageTerms, j_eo: FloatArray, j_
     n_aa = np.zeros((n_cam, bld.n_ap, bld.n_ap))
     b_a = -np.einsum("kri,kr->ki", wj_ap, v_img)
     for c in range(n_cam):
-        sel = img.camera == c
-        n_aa[c] = np.einsum("kri,krj->ij", wj_ap[sel], j_ap[sel])
+        sel = slice(None) if n_cam == 1 else img.camera == c
+        flat_w = wj_ap[sel].reshape(-1, bld.n_ap)
+        n_aa[c] = flat_w.T @ j_ap[sel].reshape(-1, bld.n_ap)
     _scatter(b_cam, bld._ap_cols(img.camera), b_a)
     return u + pat.accumulate(2, n_aa)
 
