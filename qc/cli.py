@@ -161,6 +161,7 @@ def simulate(
     tie_points: float | None = typer.Option(None, help="Tie points per photo"),
     gnss_model: str = typer.Option("shift", help="none, shift or shift+drift"),
     imu: bool = typer.Option(False, "--imu/--no-imu"),
+    gnss: bool = typer.Option(True, "--gnss/--no-gnss"),
     camera: str = typer.Option("film-153", help="film-153 or a digital preset"),
     name: str | None = typer.Option(None, help="Block name (default sim-SCALE-SEED)"),
 ) -> None:
@@ -172,6 +173,7 @@ def simulate(
     overrides: dict[str, object] = dict(strips=strips, photos_per_strip=photos_per_strip,
                                         cross_strips=cross_strips, seed=seed, imu=imu,
                                         check_points=check_points, gnss_model=gnss_model,
+                                        gnss=gnss,
                                         camera=CAMERAS[camera])
     if gcp_every is not None:
         overrides["photos_per_gcp"] = gcp_every
@@ -290,7 +292,7 @@ def status(run_id: int = typer.Argument(...), as_json: bool = typer.Option(False
 @app.command("worker")
 @reports_errors
 def worker(concurrency: int = typer.Option(1, help="Worker processes"),
-           once: bool = typer.Option(False, "--once", help="Process at most one run"),
+           once: bool = typer.Option(False, "--once", help="Stop after one run"),
            drain: bool = typer.Option(False, "--drain", help="Stop when the queue is empty"),
            lease: float = typer.Option(60.0, help="Lease in seconds")) -> None:
     """Claim queued QC runs and process them (any number of workers may share a database)."""

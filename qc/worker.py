@@ -80,15 +80,15 @@ class Worker:
     log: Callable[[str], None] = print
 
     def run(self, once: bool = False, drain: bool = False) -> int:
-        """Work until stopped (``once``: one run at most; ``drain``: until the queue is
-        empty). Returns the number of runs processed."""
+        """Work until stopped (``once``: until one run is processed; ``drain``: until
+        nothing is left to claim). Returns the number of runs processed."""
         done = 0
         previous = _install_signal_handlers()
         try:
             while True:
                 claim = self._claim_with_backoff()
                 if claim is None:
-                    if once or drain:
+                    if drain:
                         return done
                     time.sleep(self.poll_seconds)
                     continue

@@ -25,7 +25,8 @@ TEMPLATE = "atqc_test_template"
 
 
 def _admin(server: str) -> psycopg.Connection:
-    return psycopg.connect(server.replace("postgresql+psycopg://", "postgresql://"), autocommit=True)
+    url = server.replace("postgresql+psycopg://", "postgresql://")
+    return psycopg.connect(url, autocommit=True)
 
 
 def _with_db(server: str, name: str) -> str:
