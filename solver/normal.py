@@ -150,13 +150,18 @@ class ReducedSystemBuilder:
         self.n_ap = obs.image.ap_index.shape[1]
         self.pattern = SymmetricPattern(layout.n_camera_side, self._families())
 
-    def _cols(self, columns: IntArray) -> IntArray:
+    def columns(self, columns: IntArray) -> IntArray:
+        """Camera-side columns with the fixed ones (and -1) mapped to -1."""
         c = np.asarray(columns, dtype=np.int64)
         return np.where(c >= 0, self.colmap[np.maximum(c, 0)], -1)
 
-    def _ap_cols(self, camera: IntArray) -> IntArray:
+    def ap_columns(self, camera: IntArray) -> IntArray:
+        """Free camera-side columns (k, n_ap) of the additional parameters of ``camera``."""
         cam_ap = self.layout.camera_side(self.layout.ap_index)
-        return self._cols(cam_ap[camera]) if self.n_ap else np.zeros((len(camera), 0), np.int64)
+        return self.columns(cam_ap[camera]) if self.n_ap else np.zeros((len(camera), 0), np.int64)
+
+    _cols = columns
+    _ap_cols = ap_columns
 
     def _families(self) -> list[BlockFamily]:
         lay, img, st, o = self.layout, self.obs.image, self.structure, self.obs
