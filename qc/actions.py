@@ -8,16 +8,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from qc import cluster, migrate, queue
 from qc.archive import ArchivedBlock, archive_block
 from qc.db import connect
 from qc.errors import AlreadyArchivedError, DatabaseError
-from qc.exchange.convert import from_solver_block
+from qc.exchange.convert import from_solver_block, to_solver_block
 from qc.exchange.reader import read_block
 from qc.exchange.truth import write_truth
 from qc.exchange.writer import write_block
 from qc.repository import find_block, list_blocks, load_block_file
 from qc.runconfig import RunConfig
+from solver.block import Block
+from solver.quality import QualityControlResult
 from solver.simulate import BlockDesign, SimulatedBlock, simulate
 
 
@@ -140,3 +144,54 @@ def work(once: bool = False, drain: bool = False, lease_seconds: float = 60.0,
 
     return Worker(worker_url(database()), process, lease_seconds=lease_seconds,
                   log=log).run(once=once, drain=drain)
+
+
+@dataclass(frozen=True, eq=False)
+class Adjusted:
+    """``atqc adjust``: the block, its QC result and the summary."""
+
+    block: Block
+    qc: QualityControlResult
+    summary: dict[str, Any]
+
+
+def adjust_folder(path: Path, config: RunConfig) -> Adjusted:
+    """QC-adjust a block from its exchange-format files, without any database."""
+    from qc.qcrun import run_quality_control
+    from qc.summary import summary
+
+    block = to_solver_block(read_block(path))
+    qc = run_quality_control(block, config)
+    return Adjusted(block, qc, summary(block.name, qc))
+
+
+def write_observations(adjusted: Adjusted, out: Path) -> int:
+    """One CSV row per observation component with its statistics; returns the row count."""
+    import csv
+
+    b, qc = adjusted.block, adjusted.qc
+    obs, st = qc.observations, qc.reliability.observations
+    kinds = [g.kind for g in obs.groups]
+    comp = {"imu": ("omega", "phi", "kappa")}
+    with out.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["observation", "group", "photo", "point", "component", "residual", "sigma",
+                    "redundancy", "w_test", "mdb", "testable", "rejected_round"])
+        for i in range(obs.n_rows):
+            kind = kinds[obs.group[i]]
+            row = int(obs.source_row[i])
+            photo = b.photo_ids[obs.photo[i]] if obs.photo[i] >= 0 else ""
+            point = b.point_ids[obs.point[i]] if obs.point[i] >= 0 else ""
+            if kind == "control":
+                point = b.point_ids[b.control.point[row]]
+            w.writerow([f"{kind}:{row}", obs.groups[obs.group[i]].name, photo, point,
+                        comp.get(kind, ("x", "y", "z"))[obs.component[i]],
+                        *[_cell(v) for v in (st.residual[i], st.sigma[i], st.redundancy[i],
+                                             st.w_test[i], st.mdb[i])],
+                        bool(st.testable[i]),
+                        "" if st.rejected_round[i] < 0 else int(st.rejected_round[i])])
+    return obs.n_rows
+
+
+def _cell(v: float) -> str:
+    return "" if not np.isfinite(v) else repr(float(v))

@@ -262,6 +262,25 @@ def print_summary(s: dict[str, Any]) -> None:
         out.print(f"check points: {cp['n']}, RMSE {rmse} m", highlight=False)
 
 
+@app.command("adjust")
+@reports_errors
+def adjust(path: Path = typer.Argument(..., help="Block folder or .zip (exchange format)"),
+           config: Path | None = typer.Option(None, "--config", help="qc.toml"),
+           as_json: bool = typer.Option(False, "--json"),
+           observations: Path | None = typer.Option(
+               None, "--observations", help="CSV file: one row per observation component")
+           ) -> None:
+    """QC-adjust a block from its files, without any database, and print the summary."""
+    result = actions.adjust_folder(path, _load_config(config))
+    if observations is not None:
+        n = actions.write_observations(result, observations)
+        err.print(f"wrote {n} observation rows to {observations}", highlight=False)
+    if as_json:
+        print_json(result.summary)
+    else:
+        print_summary(result.summary)
+
+
 @app.command("runs")
 @reports_errors
 def runs(block: str | None = typer.Argument(None), limit: int = typer.Option(50),
