@@ -66,3 +66,34 @@ def test_prediction_has_no_residual_statistics() -> None:
     ref = dense_reference(obs)
     np.testing.assert_allclose(result.observations.redundancy, ref["r"], atol=1e-9)
     assert {g.name for g in result.groups} >= {"control.horizontal", "control.height"}
+
+
+def test_summary_is_json_and_parameter_tests_match_dense() -> None:
+    import json
+
+    from solver.precision import parameter_tests
+    from solver.reliability_report import observation_table, summary
+
+    sim = simulate(design_for_scale(13000, strips=3, photos_per_strip=5,
+                                    tie_points_per_photo=15, seed=2))
+    res = adjust(sim.block, EBNER)
+    obs = linearized_observations(res.normal, sim.block)
+    rel, cof = analyze(obs, camera_factor(res.normal), external="local")
+    text = json.dumps(summary(rel))
+    assert '"global_redundancy"' in text and '"reliability_class"' in text
+    table = observation_table(obs, rel)
+    assert all(len(v) == obs.n_rows for v in table.values())
+    n_eo = 6 * sim.block.n_photos
+    cols = np.arange(n_eo, n_eo + 12)
+    tests = parameter_tests(cof, cols, res.global_values[:12], res.sigma0)
+    from tests.unit.reliability_blocks import design_matrix
+
+    a = design_matrix(obs).toarray()
+    n = a.T @ (obs.weight[:, None] * a)
+    unused = np.abs(n).sum(axis=0) == 0
+    n[unused, unused] = 1.0
+    q = np.linalg.inv(n)[np.ix_(cols, cols)]
+    np.testing.assert_allclose(tests.sigma, res.sigma0 * np.sqrt(np.diag(q)), rtol=1e-9)
+    rho = q / np.sqrt(np.outer(np.diag(q), np.diag(q)))
+    np.testing.assert_allclose(tests.correlation, rho, atol=1e-9)
+    assert all(abs(rho[i, j]) > 0.9 for i, j in tests.high)
