@@ -66,7 +66,7 @@ def hand_block(
         xyz=xyz[ctl_pts].copy(),
         sigma=np.array([control.get(int(j), ("full", (0.01, 0.01, 0.01)))[1] for j in ctl_pts],
                        dtype=np.float64).reshape(-1, 3),
-        use=tuple(control.get(int(j), ("full", ()))[0] for j in ctl_pts),
+        use=tuple(control.get(int(j), ("full", ()))[0] for j in ctl_pts),  # type: ignore[misc]
         group=np.ones(len(ctl_pts), dtype=np.int64),
     )
     g_obs = empty_gnss() if gnss is None else GnssObservations(
