@@ -32,6 +32,7 @@ from solver.reliability_adapter import (
     camera_factor,
     linearized_observations,
     split_control_groups,
+    split_gnss_by_profile,
 )
 from solver.reliability_result import DEFAULT_SETTINGS, ReliabilityResult, TestSettings, analyze
 from solver.result import AdjustmentResult
@@ -69,16 +70,20 @@ class BlockAdjuster:
     :mod:`solver.vce` and :mod:`solver.snooping`)."""
 
     def __init__(self, block: Block, config: AdjustmentConfig | None = None,
-                 split_control: bool = True) -> None:
+                 split_control: bool = True, split_gnss_profiles: bool = False) -> None:
         self.block = block
         self.config = config or AdjustmentConfig()
         self.split = split_control
+        self.split_gnss = split_gnss_profiles
         self.calls = 0
         self.last = adjust(block, self.config)
         self.rows = self._rows(self.last, block)
 
     def _rows(self, res: AdjustmentResult, block: Block) -> LinearizedObservations:
         obs = linearized_observations(res.normal, block)
+        if self.split_gnss:
+            obs = split_gnss_by_profile(obs, block.photo_profile,
+                                        tuple(p.name for p in block.profiles))
         return split_control_groups(obs) if self.split else obs
 
     @property
@@ -134,10 +139,12 @@ def quality_control(
     tau: bool = False,
     external: str | bool = "local",
     max_cycles: int = 5,
+    split_gnss_profiles: bool = False,
 ) -> QualityControlResult:
-    """VCE + data snooping + final reliability of ``block`` (see the module docstring)."""
+    """VCE + data snooping + final reliability of ``block`` (see the module docstring);
+    ``split_gnss_profiles``: one GNSS variance component per profile."""
     t0 = time.perf_counter()
-    adj = BlockAdjuster(block, config)
+    adj = BlockAdjuster(block, config, split_gnss_profiles=split_gnss_profiles)
     n = adj.rows.n_rows
     active = np.ones(n, bool)
     scale = np.ones(adj.n_groups)

@@ -138,3 +138,21 @@ def split_control_groups(obs: LinearizedObservations) -> LinearizedObservations:
             group[height] = len(groups) - 1
     return replace(obs, groups=tuple(groups), group=group)
 
+
+
+def split_gnss_by_profile(obs: LinearizedObservations, photo_profile: IntArray,
+                          profile_names: tuple[str, ...]) -> LinearizedObservations:
+    """GNSS groups split per GNSS profile (``<name>[<profile>]``), e.g. to estimate one
+    variance component per flight line; photos in no profile keep the original group."""
+    groups = list(obs.groups)
+    group = obs.group.copy()
+    for k, g in enumerate(obs.groups):
+        if g.kind != "gnss":
+            continue
+        rows = (obs.group == k) & (obs.photo >= 0)
+        prof = np.full(obs.n_rows, -1, np.int64)
+        prof[rows] = photo_profile[obs.photo[rows]]
+        for p in np.unique(prof[rows & (prof >= 0)]):
+            groups.append(ObservationGroupSpec(f"{g.name}[{profile_names[p]}]", "gnss"))
+            group[rows & (prof == p)] = len(groups) - 1
+    return replace(obs, groups=tuple(groups), group=group)

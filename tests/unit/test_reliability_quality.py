@@ -67,3 +67,14 @@ def test_final_statistics_exclude_rejected_rows(
     assert abs(r.sum() - qc.reliability.redundancy) <= 1e-5 * qc.reliability.redundancy
     gnss = qc.observations.kind == 2
     assert np.isfinite(st.centre_effect[gnss & kept]).all()
+
+
+def test_gnss_variance_component_per_profile() -> None:
+    sim = simulate(design_for_scale(13000, strips=3, photos_per_strip=8, seed=6))
+    qc = quality_control(sim.block, EBNER, snooping=False, split_gnss_profiles=True)
+    names = [g.name for g in qc.reliability.groups]
+    assert sum(n.startswith("gnss[") for n in names) == 3
+    assert qc.vce[-1].converged
+    for g in qc.reliability.groups:
+        if g.kind == "gnss" and g.n:
+            assert g.sigma_verified is not None and 0.03 < g.sigma_verified < 0.3
