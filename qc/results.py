@@ -61,6 +61,17 @@ def _f(v: Any) -> float | None:
     return x if np.isfinite(x) else None
 
 
+def column(values: npt.ArrayLike, missing: npt.ArrayLike | None = None) -> list[Any]:
+    """Python values of an array column, None where not finite (or where ``missing``)."""
+    arr = np.asarray(values)
+    out = arr.astype(object)
+    bad = ~np.isfinite(arr) if arr.dtype.kind == "f" else np.zeros(arr.shape, bool)
+    if missing is not None:
+        bad |= np.asarray(missing, dtype=bool)
+    out[bad] = None
+    return list(out.tolist())
+
+
 def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> dict[str, int]:
     """Insert all results of run ``run_id``; returns the number of rows per table."""
     counts = {
@@ -88,12 +99,14 @@ def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: Run
     point = np.where(obs.point >= 0, ids.point[np.maximum(obs.point, 0)], -1)
     effect = np.fmax(st.centre_effect, st.point_effect)
     table = new_partition(conn, "run_observation", run_id)
-    rows = (
-        (run_id, i, KINDS[kind[i]], int(measurement[i]), _id(group_ids[i]), _id(photo[i]),
-         _id(point[i]), int(obs.component[i]), _f(st.residual[i]), float(st.sigma[i]),
-         _f(st.redundancy[i]), _f(st.w_test[i]), _f(st.mdb[i]), _f(effect[i]),
-         bool(st.testable[i]), None if st.rejected_round[i] < 0 else int(st.rejected_round[i]))
-        for i in range(obs.n_rows))
+    n = obs.n_rows
+    rows = zip(
+        [run_id] * n, range(n), np.array(KINDS, dtype=object)[kind].tolist(),
+        measurement.tolist(), column(group_ids, group_ids < 0), column(photo, photo < 0),
+        column(point, point < 0), obs.component.tolist(), column(st.residual),
+        st.sigma.tolist(), column(st.redundancy), column(st.w_test), column(st.mdb),
+        column(effect), st.testable.tolist(),
+        column(st.rejected_round, st.rejected_round < 0), strict=True)
     copy_rows(conn, table, ("run_id", "id", "kind", "measurement_id", "group_id", "photo_id",
                             "point_id", "component", "residual", "sigma", "redundancy", "w_test",
                             "mdb", "external_effect", "testable", "rejected_round"),

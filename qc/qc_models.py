@@ -1,0 +1,40 @@
+"""The QC settings table: thresholds the views and QC queries read instead of SQL literals.
+
+``atqc.qc_setting`` holds one row per threshold (name, value, unit, meaning); revision 0003
+creates it with the method's values (``docs/views.md``). Changing a row changes every view
+and QC query at once: the reliability classes, suspect and weak observations, claims.
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import Double, Text
+from sqlalchemy.orm import Mapped, mapped_column
+
+from qc.models import Base
+
+
+class QcSetting(Base):
+    """A named QC threshold, in the unit given (image um, lengths m, IMU deg)."""
+
+    __tablename__ = "qc_setting"
+    name: Mapped[str] = mapped_column(Text, primary_key=True)
+    value: Mapped[float] = mapped_column(Double)
+    unit: Mapped[str | None] = mapped_column(Text)
+    description: Mapped[str] = mapped_column(Text)
+
+
+DEFAULT_SETTINGS: tuple[tuple[str, float, str | None, str], ...] = (
+    ("redundancy_good", 0.50, None,
+     "r >= this: observation well controlled (reliability class good)"),
+    ("redundancy_insufficient", 0.25, None,
+     "r < this: gross errors poorly detectable (class insufficient); between: fair"),
+    ("w_critical", 3.29, None,
+     "critical value of Baarda's w-test (alpha0 = 0.1 % two-sided): |w| above it is suspect"),
+    ("mdb_limit_image", 20.0, "um", "MDB above this marks an image observation weak"),
+    ("mdb_limit_control", 0.50, "m", "MDB above this marks a control observation weak"),
+    ("mdb_limit_gnss", 0.50, "m", "MDB above this marks a GNSS centre observation weak"),
+    ("mdb_limit_imu", 0.05, "deg", "MDB above this marks an IMU attitude observation weak"),
+    ("claim_tolerance", 0.05, None,
+     "verified sigma above the contractor's claim x (1 + this): precision overclaimed"),
+)
+"""The method's thresholds (``method.md``) as shipped by revision 0003."""
