@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy
 import scipy.sparse as sp
-from numba import njit
+from numba import njit, prange
 from numba.typed import List
 
 FloatArray = npt.NDArray[np.float64]
@@ -215,6 +215,35 @@ def _gather_zrr(
 
 
 @njit(cache=True)
+def _invert_supernode(
+    s: int,
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    lpan: FloatArray,
+    z: FloatArray,
+) -> None:
+    """Z on supernode s's panel; its ancestors' panels must be done."""
+    ns = start[s + 1] - start[s]
+    nrows = rows_ptr[s + 1] - rows_ptr[s]
+    nr = nrows - ns
+    lp = lpan[pan_ptr[s] : pan_ptr[s + 1]].reshape(nrows, ns)
+    zp = z[pan_ptr[s] : pan_ptr[s + 1]].reshape(nrows, ns)
+    linv = np.linalg.inv(np.ascontiguousarray(lp[:ns, :]))
+    zss = linv.T @ linv
+    if nr > 0:
+        below = rows_idx[rows_ptr[s] + ns : rows_ptr[s + 1]]
+        zrr = _gather_zrr(below, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
+        y = np.ascontiguousarray(lp[ns:, :]) @ linv
+        zrs = -(zrr @ y)
+        zp[ns:, :] = zrs
+        zss -= y.T @ zrs
+    zp[:ns, :] = zss
+
+
+@njit(cache=True)
 def _takahashi(
     start: IntArray,
     sn_of: IntArray,
@@ -226,21 +255,85 @@ def _takahashi(
     """Z on the supernodal pattern, supernodes from the last to the first."""
     z = np.zeros_like(lpan)
     for s in range(start.shape[0] - 2, -1, -1):
+        _invert_supernode(s, start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan, z)
+    return z
+
+
+@njit(cache=True)
+def _schedule(
+    start: IntArray, sn_of: IntArray, rows_ptr: IntArray, rows_idx: IntArray, n_bins: int
+) -> IntArray:
+    """Owner of each supernode: -1 for the top of the tree (done first, in order), else
+    the bin (thread) of the independent subtree it belongs to. The top is peeled while one
+    subtree holds more than half of the remaining work; the subtrees left are dealt to the
+    bins largest first."""
+    nsn = start.shape[0] - 1
+    parent = np.full(nsn, -1, dtype=np.int64)
+    work = np.zeros(nsn)
+    for s in range(nsn):
         ns = start[s + 1] - start[s]
-        nrows = rows_ptr[s + 1] - rows_ptr[s]
-        nr = nrows - ns
-        lp = lpan[pan_ptr[s] : pan_ptr[s + 1]].reshape(nrows, ns)
-        zp = z[pan_ptr[s] : pan_ptr[s + 1]].reshape(nrows, ns)
-        linv = np.linalg.inv(np.ascontiguousarray(lp[:ns, :]))
-        zss = linv.T @ linv
+        nr = rows_ptr[s + 1] - rows_ptr[s] - ns
+        work[s] += 2.0 * nr * nr * ns + 2.0 * nr * ns * ns + ns**3
         if nr > 0:
-            below = rows_idx[rows_ptr[s] + ns : rows_ptr[s + 1]]
-            zrr = _gather_zrr(below, start, sn_of, rows_ptr, rows_idx, pan_ptr, z)
-            y = np.ascontiguousarray(lp[ns:, :]) @ linv
-            zrs = -(zrr @ y)
-            zp[ns:, :] = zrs
-            zss -= y.T @ zrs
-        zp[:ns, :] = zss
+            parent[s] = sn_of[rows_idx[rows_ptr[s] + ns]]
+    subtree = work.copy()
+    for s in range(nsn):
+        if parent[s] >= 0:
+            subtree[parent[s]] += subtree[s]
+    owner = np.full(nsn, -2, dtype=np.int64)
+    frontier = np.zeros(nsn, dtype=np.bool_)
+    for s in range(nsn):
+        if parent[s] < 0:
+            frontier[s] = True
+    while True:
+        total = 0.0
+        big, best = -1, 0.0
+        for s in range(nsn):
+            if frontier[s]:
+                total += subtree[s]
+                if subtree[s] > best:
+                    big, best = s, subtree[s]
+        if big < 0 or best <= 0.5 * total:
+            break
+        frontier[big] = False
+        owner[big] = -1
+        for c in range(nsn):
+            if parent[c] == big:
+                frontier[c] = True
+    roots = np.flatnonzero(frontier)
+    order = roots[np.argsort(-subtree[roots])]
+    load = np.zeros(n_bins)
+    for s in order:
+        b = np.argmin(load)
+        owner[s] = b
+        load[b] += subtree[s]
+    for s in range(nsn - 1, -1, -1):
+        if owner[s] == -2:
+            owner[s] = owner[parent[s]]
+    return owner
+
+
+@njit(cache=True, parallel=True)
+def _takahashi_parallel(
+    start: IntArray,
+    sn_of: IntArray,
+    rows_ptr: IntArray,
+    rows_idx: IntArray,
+    pan_ptr: IntArray,
+    lpan: FloatArray,
+    owner: IntArray,
+    n_bins: int,
+) -> FloatArray:
+    """As :func:`_takahashi`, the independent subtrees of each bin on their own thread."""
+    z = np.zeros_like(lpan)
+    nsn = start.shape[0] - 1
+    for s in range(nsn - 1, -1, -1):
+        if owner[s] == -1:
+            _invert_supernode(s, start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan, z)
+    for b in prange(n_bins):
+        for s in range(nsn - 1, -1, -1):
+            if owner[s] == b:
+                _invert_supernode(s, start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan, z)
     return z
 
 
@@ -398,8 +491,14 @@ class SelectedInverse:
         return sp.csc_matrix((v, (r, c)), shape=(self.n, self.n))
 
 
-def selected_inversion(factor: Any) -> SelectedInverse:
-    """Selected inverse from a ``sksparse.cholmod.Factor`` of A (any mode)."""
+def selected_inversion(factor: Any, threads: int | None = None) -> SelectedInverse:
+    """Selected inverse from a ``sksparse.cholmod.Factor`` of A (any mode).
+
+    ``threads`` (default: ``ATQC_SELINV_THREADS`` or 2) independent subtrees of the
+    elimination tree are inverted in parallel once their common ancestors are done.
+    """
+    if threads is None:
+        threads = int(os.environ.get("ATQC_SELINV_THREADS", "2"))
     lower = factor.L().tocsc()
     if not lower.has_sorted_indices:
         lower.sort_indices()
@@ -413,7 +512,12 @@ def selected_inversion(factor: Any) -> SelectedInverse:
         indptr, indices, lower.data.astype(np.float64), start, rows_ptr, rows_idx, pan_ptr, n
     )
     with single_threaded_blas():
-        values = _takahashi(start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan)
+        if threads > 1:
+            owner = _schedule(start, sn_of, rows_ptr, rows_idx, threads)
+            values = _takahashi_parallel(start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan, owner,
+                                         threads)
+        else:
+            values = _takahashi(start, sn_of, rows_ptr, rows_idx, pan_ptr, lpan)
     perm = np.asarray(factor.P(), dtype=np.int64)
     inverse_perm = np.empty_like(perm)
     inverse_perm[perm] = np.arange(n, dtype=np.int64)
