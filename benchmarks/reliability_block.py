@@ -100,6 +100,10 @@ def part_qc(strips: int, photos: int) -> None:
     n_rej = len(np.unique(qc.observations.unit[qc.rejected_round >= 0]))
     print(f"full QC run ({sim.block.n_photos} photos, 25 injected blunders): {t1 - t0:.1f} s "
           "<- target 60 s")
+    tm = qc.timings
+    print(f"  of which adjustments {tm['adjustments']:.1f} s ({tm['iterations']:.0f} "
+          f"Gauss-Newton iterations), final statistics {tm['final_reliability']:.1f} s, "
+          f"reliability and tests {tm['total'] - tm['adjustments']:.1f} s")
     print(f"  adjustments {qc.adjustments}, VCE passes {len(qc.vce)} "
           f"({sum(len(v.history) for v in qc.vce)} iterations), snooping rounds "
           f"{sum(len(s.rounds) for s in qc.snooping)}, measurements rejected {n_rej}")

@@ -76,7 +76,12 @@ class BlockAdjuster:
         self.split = split_control
         self.split_gnss = split_gnss_profiles
         self.calls = 0
+        self.seconds = 0.0
+        self.iterations: list[int] = []
+        t = time.perf_counter()
         self.last = adjust(block, self.config)
+        self.seconds += time.perf_counter() - t
+        self.iterations.append(self.last.iterations)
         self.rows = self._rows(self.last, block)
 
     def _rows(self, res: AdjustmentResult, block: Block) -> LinearizedObservations:
@@ -96,7 +101,10 @@ class BlockAdjuster:
         act = np.ones(n, bool) if active is None or active.size == 0 else active
         reject = np.where(act, 1.0, REJECT_SCALE)
         blk = scaled_block(self.block, self.rows, np.asarray(scale)[self.rows.group] * reject)
+        t = time.perf_counter()
         self.last = adjust(_warm(blk, self.last), self.config)
+        self.seconds += time.perf_counter() - t
+        self.iterations.append(self.last.iterations)
         self.calls += 1
         obs = self._rows(self.last, blk)
         if not np.array_equal(obs.source_row, self.rows.source_row):
@@ -181,4 +189,6 @@ def quality_control(
     t2 = time.perf_counter()
     return QualityControlResult(adj.last, result, obs, scale, verified, tuple(vces),
                                 tuple(snoops), rounds, adj.calls + 1,
-                                {"total": t2 - t0, "final_reliability": t2 - t1})
+                                {"total": t2 - t0, "adjustments": adj.seconds,
+                                 "final_reliability": t2 - t1,
+                                 "iterations": float(sum(adj.iterations))})
