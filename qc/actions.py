@@ -195,3 +195,49 @@ def write_observations(adjusted: Adjusted, out: Path) -> int:
 
 def _cell(v: float) -> str:
     return "" if not np.isfinite(v) else repr(float(v))
+
+
+def qc_rows(name: str, where: Any, **params: Any) -> list[dict[str, Any]]:
+    """``atqc qc``: rows of the block-level QC query ``name`` over the blocks ``where``
+    (a :class:`qc.qcqueries.BlockFilter`) selects."""
+    from qc import qcqueries
+
+    with connect(database()) as conn:
+        return qcqueries.block_query(conn, name, where, **params)
+
+
+def qc_place_rows(name: str, where: Any, place: Any, limit: int | None,
+                  **params: Any) -> list[dict[str, Any]]:
+    """``atqc qc``: rows of a QC query that also filters by place (a
+    :class:`qc.qcqueries.SpatialFilter`)."""
+    from qc import qcqueries
+
+    with connect(database()) as conn:
+        return qcqueries.spatial_query(conn, name, where, place, limit, **params)
+
+
+def qc_observations(which: str, where: Any, place: Any, kind: str | None,
+                    limit: int | None) -> list[dict[str, Any]]:
+    """``atqc qc suspect`` / ``atqc qc weak``: observations of the accepted runs."""
+    from qc import qcqueries
+
+    with connect(database()) as conn:
+        return qcqueries.observations(conn, which, where, place, kind, limit)
+
+
+def qc_settings(changes: dict[str, float] | None = None) -> list[dict[str, Any]]:
+    """``atqc qc settings``: apply ``changes`` (name -> value), return the thresholds."""
+    from qc import qcqueries
+
+    with connect(database()) as conn:
+        for name, value in (changes or {}).items():
+            qcqueries.set_setting(conn, name, value)
+        return qcqueries.settings(conn)
+
+
+def qc_accept(run_id: int) -> None:
+    """``atqc qc accept RUN``: make the run its block's accepted result."""
+    from qc import qcqueries
+
+    with connect(database()) as conn:
+        qcqueries.accept_run(conn, run_id)

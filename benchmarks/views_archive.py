@@ -1,0 +1,133 @@
+"""Views benchmark: the QC views and queries over an archive of 25 simulated blocks.
+
+The archive has the method's 25 blocks (photo scales and block sizes of its Tables 2-4: 136 to
+3,402 photos, about 31,000 in all, ~90 % with a GNSS centre), each archived and adjusted by a
+real QC run (``qc.qcrun.process`` through :class:`qc.worker.Worker`), so ``run_observation``
+holds millions of rows. Then each view and each ``atqc qc`` query is timed (best of
+``--repeat``) and its plan printed with ``--plans``. Target: each under 0.5 s.
+
+The archive is built once in database ``--database`` (default ``atqc_bench_views``) on the
+server of ``ATQC_DATABASE_URL`` or the private cluster, and reused by later runs; ``--scale``
+shrinks every block (photos x scale) when building the full archive takes too long;
+``--rebuild`` drops it first.
+
+    .venv/bin/python benchmarks/views_archive.py [--scale 1.0] [--plans] [--rebuild]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import psycopg
+
+from qc import cluster, migrate, queue
+from qc.archive import archive_block
+from qc.db import connect, conninfo
+from qc.exchange.convert import from_solver_block
+from qc.qcrun import process
+from qc.runconfig import RunConfig
+from qc.worker import Worker, worker_url
+from solver.simulate import design_for_scale, simulate
+
+# (block, photo scale, GNSS centres) of the method's Tables 2-4; photos = centres / 0.9
+PAPER_BLOCKS: tuple[tuple[str, int, int], ...] = (
+    ("1-68", 13000, 1924), ("3-68", 13000, 1623), ("4-68", 13000, 1549),
+    ("5A-68", 13000, 846), ("5B-68", 13000, 1011), ("7-68", 13000, 2006),
+    ("8-68", 13000, 1923), ("9-68", 13000, 2249), ("10-30", 13000, 1392),
+    ("13-30", 13000, 1033), ("C-16", 19000, 268), ("G-1", 19000, 303), ("G-2", 19000, 136),
+    ("J-20", 19000, 359), ("2-1", 26000, 331), ("2-2", 26000, 314), ("2-a", 26000, 769),
+    ("2-b", 26000, 1510), ("2-c", 26000, 1211), ("3-3", 26000, 2996), ("4-7", 26000, 270),
+    ("4-a", 26000, 1261), ("4-b", 26000, 2088), ("4-c2", 26000, 313), ("4-d", 26000, 932),
+)
+CONTRACTORS = ("Geodezja Kraków", "MGGP Aero", "OPGK Olsztyn")
+
+
+def block_shape(photos: int) -> tuple[int, int]:
+    """Strips and photos per strip of a rectangular block of about ``photos`` photos."""
+    strips = max(2, round(math.sqrt(photos / 3.0)))
+    return strips, max(4, round(photos / strips))
+
+
+def database(name: str, rebuild: bool) -> str:
+    server = cluster.database_url()
+    with psycopg.connect(conninfo(server), autocommit=True) as admin:
+        if rebuild:
+            admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
+        if admin.execute("SELECT 1 FROM pg_database WHERE datname = %s", (name,)).fetchone() \
+                is None:
+            admin.execute(f"CREATE DATABASE {name}")
+    url = server.rsplit("/", 1)[0] + "/" + name
+    migrate.upgrade(url)
+    return url
+
+
+def archived(url: str) -> set[str]:
+    with connect(url) as conn:
+        return {r[0] for r in conn.execute("SELECT name FROM atqc.block").fetchall()}
+
+
+def build(url: str, scale: float) -> None:
+    """Archive and adjust the blocks that are not archived yet, printing progress."""
+    done = archived(url)
+    config = RunConfig().to_json()
+    for k, (name, photo_scale, centres) in enumerate(PAPER_BLOCKS):
+        if name in done:
+            continue
+        strips, per_strip = block_shape(max(12, round(centres / 0.9 * scale)))
+        t = time.perf_counter()
+        sim = simulate(design_for_scale(photo_scale, strips=strips, photos_per_strip=per_strip,
+                                        seed=100 + k, check_points=2,
+                                        gnss_model="shift+drift" if k % 2 else "shift"))
+        bf = from_solver_block(sim.block, sim.photo_strip)
+        meta = replace(bf.meta, name=name, contractor=CONTRACTORS[k % 3])
+        bf = replace(bf, meta=meta, source_hash=f"bench-{name}")
+        with connect(url) as conn:
+            block_id = archive_block(conn, bf).block_id
+            queue.enqueue(conn, block_id, config)
+        t_archive = time.perf_counter() - t
+        Worker(worker_url(url), process, lease_seconds=600, log=lambda _: None).run(once=True)
+        print(f"[{k + 1:2}/25] {name:6} 1:{photo_scale} {sim.block.n_photos:5} photos "
+              f"({strips} x {per_strip}): archived {t_archive:6.1f} s, QC run "
+              f"{time.perf_counter() - t - t_archive:6.1f} s", flush=True)
+
+
+def sizes(url: str) -> dict[str, Any]:
+    with connect(url) as conn:
+        row = conn.execute(
+            "SELECT (SELECT count(*) FROM atqc.block), (SELECT count(*) FROM atqc.photo), "
+            "(SELECT count(*) FROM atqc.image_measurement), "
+            "(SELECT count(*) FROM atqc.adjustment_run WHERE status = 'succeeded'), "
+            "(SELECT count(*) FROM atqc.run_observation)").fetchone()
+    assert row is not None
+    return dict(zip(("blocks", "photos", "image measurements", "succeeded runs",
+                     "observation rows"), row, strict=True))
+
+
+def time_queries(url: str, repeat: int, plans: bool) -> None:
+    raise NotImplementedError
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--database", default="atqc_bench_views")
+    p.add_argument("--scale", type=float, default=1.0, help="photos per block x this")
+    p.add_argument("--rebuild", action="store_true", help="drop the archive and build it anew")
+    p.add_argument("--build-only", action="store_true")
+    p.add_argument("--plans", action="store_true", help="print each query plan")
+    p.add_argument("--repeat", type=int, default=3)
+    args = p.parse_args()
+    url = database(args.database, args.rebuild)
+    build(url, args.scale)
+    print(", ".join(f"{k} {v:,}" for k, v in sizes(url).items()), flush=True)
+    if args.build_only:
+        return
+    time_queries(url, args.repeat, args.plans)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""QC queries over the archive: the named SQL of ``qc/sql/qc``, run on the QC views.
+
+Every query covers the blocks a :class:`BlockFilter` selects (by default the latest version
+of every archived block); the per-observation and per-point queries also take a
+:class:`SpatialFilter`. Thresholds come from ``atqc.qc_setting`` (:func:`settings`).
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+from typing import Any
+
+import psycopg
+from psycopg.rows import dict_row
+
+from qc.db import sql
+from qc.errors import NotFoundError
+from qc.repository import find_block
+
+KINDS = ("image", "control", "gnss", "imu")
+
+
+@dataclass(frozen=True)
+class BlockFilter:
+    """Which blocks a query covers; ``None`` does not filter. ``archived_from`` /
+    ``archived_to`` bound the archiving date (both days included)."""
+
+    block: str | None = None
+    archived_from: dt.date | None = None
+    archived_to: dt.date | None = None
+    contractor: str | None = None
+    camera: str | None = None
+    photo_scale: float | None = None
+    all_versions: bool = False
+
+
+@dataclass(frozen=True)
+class SpatialFilter:
+    """``within``: a polygon as WKT (in each block's CRS) or EWKT (transformed to it);
+    ``edge``: only what lies within this many metres of the block footprint's boundary."""
+
+    within: str | None = None
+    edge: float | None = None
+
+
+def selected_blocks(conn: psycopg.Connection, where: BlockFilter) -> list[int]:
+    """Ids of the blocks ``where`` selects."""
+    block_id = find_block(conn, where.block) if where.block else None
+    row = conn.execute(sql("qc/selected_blocks.sql"), {
+        "block_id": block_id, "all_versions": where.all_versions,
+        "archived_from": where.archived_from, "archived_to": where.archived_to,
+        "contractor": where.contractor, "camera": where.camera,
+        "photo_scale": where.photo_scale}).fetchone()
+    assert row is not None
+    return list(row[0])
+
+
+def _rows(conn: psycopg.Connection, name: str, params: dict[str, Any]) -> list[dict[str, Any]]:
+    with conn.cursor(row_factory=dict_row) as cur:
+        return list(cur.execute(sql(f"qc/{name}.sql"), params).fetchall())
+
+
+def block_query(conn: psycopg.Connection, name: str, where: BlockFilter,
+                **params: Any) -> list[dict[str, Any]]:
+    """Rows of QC query ``name`` (``qc/sql/qc/<name>.sql``) over the selected blocks."""
+    return _rows(conn, name, {"block_ids": selected_blocks(conn, where), **params})
+
+
+def spatial_query(conn: psycopg.Connection, name: str, where: BlockFilter,
+                  place: SpatialFilter, limit: int | None, **params: Any
+                  ) -> list[dict[str, Any]]:
+    """Rows of a QC query that also filters by place and takes a row limit."""
+    return block_query(conn, name, where, within=place.within, edge=place.edge,
+                       limit=limit, **params)
+
+
+def observations(conn: psycopg.Connection, which: str, where: BlockFilter,
+                 place: SpatialFilter, kind: str | None = None,
+                 limit: int | None = 1000) -> list[dict[str, Any]]:
+    """``suspect`` (|w| above w_critical, or rejected) or ``weak`` (r below
+    redundancy_insufficient, or MDB above its kind's limit) observations."""
+    if which not in ("suspect", "weak"):
+        raise ValueError(f"no observation query {which!r}")
+    if kind is not None and kind not in KINDS:
+        raise NotFoundError(f"no observation kind {kind!r} (one of {', '.join(KINDS)})")
+    return spatial_query(conn, which, where, place, limit, kind=kind)
+
+
+def settings(conn: psycopg.Connection) -> list[dict[str, Any]]:
+    """The QC thresholds: name, value, unit, description."""
+    return _rows(conn, "settings", {})
+
+
+def set_setting(conn: psycopg.Connection, name: str, value: float) -> None:
+    """Change QC threshold ``name`` to ``value``."""
+    if conn.execute(sql("qc/set_setting.sql"), {"name": name, "value": value}).fetchone() is None:
+        known = ", ".join(s["name"] for s in settings(conn))
+        raise NotFoundError(f"no QC setting {name!r} (one of {known})")
+
+
+def accept_run(conn: psycopg.Connection, run_id: int) -> None:
+    """Make succeeded run ``run_id`` the accepted result of its block."""
+    if not conn.execute(sql("qc/accept.sql"), {"run_id": run_id}).fetchall():
+        raise NotFoundError(f"no succeeded run {run_id}")
