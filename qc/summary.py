@@ -80,6 +80,8 @@ def summary(name: str, qc: QualityControlResult) -> dict[str, Any]:
             "converged": bool(qc.vce[-1].converged) if qc.vce else None,
             "iterations": sum(len(v.history) for v in qc.vce),
             "scale": {g.name: num(s) for g, s in zip(rel.groups, qc.scale, strict=False)},
+            "not_estimated": [g.name for g, e in zip(rel.groups, qc.vce[-1].estimated,
+                                                     strict=False) if not e] if qc.vce else [],
         },
         "snooping": {
             "rejected": int((qc.rejected_round >= 0).sum()),

@@ -8,6 +8,13 @@ re-adjust, until |s_k - 1| <= threshold (default 0.05) for every group. The sigm
 last adjustment, the one that passed, are the groups' *verified* a-priori sigmas. Every
 iteration is kept. Groups without redundancy (r_k = 0) keep their sigma.
 
+A group with fewer than ``min_redundancy`` (5) redundant observations, r_k, is not estimated:
+it keeps its sigma and is reported (``estimated`` False). With a handful of control points
+s_k^2 is too uncertain to re-weight by (its relative standard deviation is sqrt(2 / r_k)),
+and iterating on it can drive the sigma of a group whose residuals the other groups absorb
+towards zero: its r_k shrinks with its sigma while s_k^2 stays below 1. For the same reason a
+group whose r_k has fallen below half of its first value stops being estimated.
+
 The adjustment is a callback, so the same driver serves the bundle adjustment and the
 linear models of the tests: ``adjust(scale, active) -> (observations, factor or None)``
 with ``scale`` (n_groups,) multiplying each group's a-priori sigmas and ``active`` (n,)
@@ -17,7 +24,7 @@ the rows taking part (None: all).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -55,6 +62,8 @@ class VceResult:
     factor: Any | None
     result: ReliabilityResult
     cofactors: Cofactors
+    estimated: BoolArray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """Per group: its variance component was estimated (False: too little redundancy)."""
 
 
 def variance_factors(obs: LinearizedObservations, r: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -104,6 +113,7 @@ def variance_component_estimation(
     settings: TestSettings = DEFAULT_SETTINGS,
     first: tuple[LinearizedObservations, Any | None] | None = None,
     first_cofactors: Cofactors | None = None,
+    min_redundancy: float = 5.0,
 ) -> VceResult:
     """Iterate s_k^2 = v_k^T P_k v_k / r_k, sigma_k *= s_k until |s_k - 1| <= threshold.
 
@@ -112,6 +122,8 @@ def variance_component_estimation(
     sc = np.ones(n_groups) if scale is None else np.asarray(scale, dtype=np.float64).copy()
     history: list[VceIteration] = []
     converged = False
+    estimated = np.ones(n_groups, dtype=bool)
+    first_rk: FloatArray | None = None
     for it in range(1, max_iterations + 1):
         pre = None
         if it == 1 and first is not None:
@@ -122,10 +134,13 @@ def variance_component_estimation(
         result, cof = analyze(obs, factor, settings, precomputed=pre)
         s2, rk = variance_factors(obs, result.observations.redundancy)
         history.append(VceIteration(it, sc.copy(), s2, rk, result.precision.sigma0))
+        first_rk = rk if first_rk is None else first_rk
+        estimated &= (rk >= min_redundancy) & (rk >= 0.5 * first_rk)
         s = np.sqrt(s2)
-        if np.all(~np.isfinite(s) | (np.abs(s - 1.0) <= threshold)):
+        passed = ~estimated | ~np.isfinite(s) | (np.abs(s - 1.0) <= threshold)
+        if np.all(passed):
             converged = True
             break
-        sc = sc * np.where(np.isfinite(s), s, 1.0)
+        sc = sc * np.where(passed, 1.0, s)
     return VceResult(converged, threshold, sc, _verified(obs), tuple(history), obs, cof.factor,
-                     result, cof)
+                     result, cof, estimated)

@@ -49,9 +49,14 @@ def test_vce_verifies_the_simulated_gnss_sigma(
     assert qc.vce[-1].converged
     assert qc.sigma_verified[gnss] == pytest.approx(0.05, rel=0.3)
     assert groups[gnss].sigma_verified == qc.sigma_verified[gnss]
-    for g in groups:
-        if np.isfinite(g.variance_factor):
+    estimated = qc.vce[-1].estimated
+    for g, est in zip(groups, estimated, strict=True):
+        if est and np.isfinite(g.variance_factor):
             assert abs(np.sqrt(g.variance_factor) - 1.0) <= 0.05 + 1e-9
+        elif not est:  # too few redundant observations to estimate: sigma kept
+            assert qc.vce[-1].history[0].redundancy[groups.index(g)] < 5.0 or (
+                g.redundancy_sum < 0.5 * qc.vce[-1].history[0].redundancy[groups.index(g)])
+    assert estimated[gnss]
 
 
 def test_final_statistics_exclude_rejected_rows(
