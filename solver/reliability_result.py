@@ -95,7 +95,9 @@ class ObservationStatistics:
 class ComponentStatistics:
     """One group, one component: ``n``; ``redundancy_sum`` = sum r_i;
     ``global_redundancy`` = mean r_i; ``rms`` = sqrt(mean v_i^2); ``sigma_apriori`` = median
-    sigma_i; ``reliability_class`` of the global redundancy; ``mean_mdb`` = mean MDB_i."""
+    sigma_i; ``reliability_class`` of the global redundancy; ``mean_mdb`` = mean MDB_i over
+    the testable rows (r_i >= the untestable threshold: an untestable row's MDB is unbounded
+    and says only that the row is not controlled)."""
 
     component: str
     n: int
@@ -176,6 +178,10 @@ def _w_statistics(
     return w, w / s0
 
 
+def _mean_testable(mdb: FloatArray, testable: BoolArray) -> float:
+    return float(np.mean(mdb[testable])) if testable.any() else float("nan")
+
+
 def _component_stats(
     obs: LinearizedObservations, sel: BoolArray, r: FloatArray, mdb: FloatArray,
     comp: int, s: TestSettings,
@@ -188,7 +194,7 @@ def _component_stats(
     return ComponentStatistics(
         COMPONENTS[comp], n, rsum, mean_r, rms,
         float(np.median(obs.sigma[sel])) if n else float("nan"),
-        reliability_class(mean_r, s), float(np.mean(mdb[sel])) if n else float("nan"),
+        reliability_class(mean_r, s), _mean_testable(mdb, sel & (r >= s.untestable_below)),
     )
 
 
