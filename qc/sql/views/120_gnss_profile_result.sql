@@ -3,9 +3,9 @@
 -- profile's line through its measured antenna positions (LineStringZ in the block's SRID).
 CREATE VIEW atqc.gnss_profile_result AS
 WITH parameter AS (
-    SELECT a.block_id, a.run_id, rp.kind, right(rp.name, 1) AS axis, rp.value, rp.sigma,
+    SELECT a.block_id, a.run_id, rp.kind, lower(right(rp.name, 1)) AS axis, rp.value, rp.sigma,
            rp.significant,
-           substring(rp.name FROM '^gnss_[a-z]+\[(.*)\]\.[xyz]$') AS profile
+           substring(rp.name FROM '^gnss_[a-z]+\[(.*)\]\.[A-Za-z]$') AS profile
       FROM atqc.accepted_run a
       JOIN atqc.run_parameter rp ON rp.run_id = a.run_id
      WHERE rp.kind IN ('gnss_shift', 'gnss_drift')
