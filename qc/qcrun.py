@@ -7,6 +7,7 @@ no SQL) -> store + mark succeeded (one transaction).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from importlib.metadata import version
 from typing import Any
@@ -66,14 +67,17 @@ def with_initial_values(block: Block) -> Block:
     return replace(block, photo_eo=eo, point_xyz=xyz)
 
 
-def run_quality_control(block: Block, config: RunConfig) -> QualityControlResult:
+def run_quality_control(block: Block, config: RunConfig,
+                        progress: Callable[[dict[str, Any]], None] | None = None
+                        ) -> QualityControlResult:
     """The solver's QC of ``block`` as ``config`` says (VCE, snooping, reliability)."""
     external = config.reliability.external
     return quality_control(
         with_initial_values(block), config.adjustment_config, config.test_settings,
         threshold=config.vce.threshold if config.vce.enabled else np.inf,
         snooping=config.snooping.enabled, multiple=config.snooping.multiple,
-        tau=config.snooping.tau, external=False if external == "none" else external)
+        tau=config.snooping.tau, external=False if external == "none" else external,
+        progress=progress)
 
 
 def outcome(block: Block, qc: QualityControlResult, seconds: dict[str, float]) -> RunOutcome:
@@ -102,7 +106,7 @@ def process(url: str, claim: queue.Claim, progress: Progress) -> None:
     config = RunConfig.from_dict(claim.config)
     t1 = time.perf_counter()
     progress.update(phase="adjusting", photos=block.n_photos)
-    qc = run_quality_control(block, config)
+    qc = run_quality_control(block, config, lambda values: progress.update(**values))
     t2 = time.perf_counter()
     progress.update(phase="writing", sigma0=float(qc.reliability.precision.sigma0),
                     vce_rounds=len(qc.vce), snooping_rounds=len(qc.snooping))

@@ -9,6 +9,7 @@ retried with back-off. SIGTERM (or SIGINT) gives the current run back to the que
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import socket
@@ -28,6 +29,8 @@ from qc.errors import AtqcError, DatabaseError
 from qc.queue import Claim
 
 WORKER_ROLE = "atqc_worker"
+HEARTBEAT_SECONDS = 2.0
+"""Longest time between heartbeats (progress is published with them)."""
 
 
 class Stopping(BaseException):
@@ -57,8 +60,10 @@ class Progress:
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def update(self, **values: Any) -> None:
+        clean = {k: None if isinstance(v, float) and not math.isfinite(v) else v
+                 for k, v in values.items()}
         with self.lock:
-            self.values.update(values)
+            self.values.update(clean)
 
     def snapshot(self) -> dict[str, Any]:
         with self.lock:
@@ -148,7 +153,7 @@ class Worker:
         stop = threading.Event()
 
         def beat() -> None:
-            while not stop.wait(self.lease_seconds / 3):
+            while not stop.wait(min(self.lease_seconds / 3, HEARTBEAT_SECONDS)):
                 try:
                     with self._connect() as conn:
                         if not queue.heartbeat(conn, claim, self.lease_seconds,

@@ -21,6 +21,7 @@ Otherwise it stops after ``config.max_iterations`` (the result says ``converged=
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,10 +71,12 @@ class _Step:
 
 
 def adjust(block: Block, config: AdjustmentConfig | None = None,
-           ap_models: tuple[AdditionalParameterModel | None, ...] | None = None
+           ap_models: tuple[AdditionalParameterModel | None, ...] | None = None,
+           on_iteration: Callable[[IterationRecord], None] | None = None,
            ) -> AdjustmentResult:
     """Adjust ``block``; ``ap_models`` (one per camera) overrides the configured
-    self-calibration models. Raises :class:`solver.errors.SolverError` subclasses."""
+    self-calibration models; ``on_iteration`` is called with each iteration's record (for
+    progress displays). Raises :class:`solver.errors.SolverError` subclasses."""
     cfg = config or AdjustmentConfig()
     clock = _Clock()
     prep = prepare(block, cfg, ap_models)
@@ -95,6 +98,8 @@ def adjust(block: Block, config: AdjustmentConfig | None = None,
         step = _iterate(builder, factor, lin, state, damping, clock, first=it == 1)
         history.append(IterationRecord(it, step.cost, _sigma0(step.cost, redundancy),
                                        step.normalized, step.norm, step.damping, step.trials))
+        if on_iteration is not None:
+            on_iteration(history[-1])
         state = step.state
         stalled = (abs(lin.cost - step.cost) <= 1e-14 * lin.cost
                    and step.normalized > 0.5 * previous)

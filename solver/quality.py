@@ -35,11 +35,14 @@ from solver.reliability_adapter import (
     split_gnss_by_profile,
 )
 from solver.reliability_result import DEFAULT_SETTINGS, ReliabilityResult, TestSettings, analyze
-from solver.result import AdjustmentResult
+from solver.result import AdjustmentResult, IterationRecord
 from solver.snooping import SnoopingResult, data_snooping
 from solver.vce import VceResult, robust_scale, variance_component_estimation
 
 REJECT_SCALE = 1e4
+
+Progress = Callable[[dict[str, Any]], None]
+"""Receives what the QC run is doing: stage, cycle, adjustment, iteration, sigma0."""
 
 
 def scaled_block(block: Block, obs: LinearizedObservations, row_scale: FloatArray) -> Block:
@@ -70,8 +73,11 @@ class BlockAdjuster:
     :mod:`solver.vce` and :mod:`solver.snooping`)."""
 
     def __init__(self, block: Block, config: AdjustmentConfig | None = None,
-                 split_control: bool = True, split_gnss_profiles: bool = False) -> None:
+                 split_control: bool = True, split_gnss_profiles: bool = False,
+                 progress: Progress | None = None) -> None:
         self.block = block
+        self.progress = progress
+        self.stage: dict[str, Any] = {"stage": "adjustment"}
         self.config = config or AdjustmentConfig()
         self.split = split_control
         self.split_gnss = split_gnss_profiles
@@ -79,7 +85,7 @@ class BlockAdjuster:
         self.seconds = 0.0
         self.iterations: list[int] = []
         t = time.perf_counter()
-        self.last = adjust(block, self.config)
+        self.last = adjust(block, self.config, on_iteration=self._report)
         self.seconds += time.perf_counter() - t
         self.iterations.append(self.last.iterations)
         self.rows = self._rows(self.last, block)
@@ -90,6 +96,11 @@ class BlockAdjuster:
             obs = split_gnss_by_profile(obs, block.photo_profile,
                                         tuple(p.name for p in block.profiles))
         return split_control_groups(obs) if self.split else obs
+
+    def _report(self, record: IterationRecord) -> None:
+        if self.progress is not None:
+            self.progress({**self.stage, "adjustment": self.calls + 1,
+                           "iteration": record.iteration, "sigma0": record.sigma0})
 
     @property
     def n_groups(self) -> int:
@@ -102,7 +113,7 @@ class BlockAdjuster:
         reject = np.where(act, 1.0, REJECT_SCALE)
         blk = scaled_block(self.block, self.rows, np.asarray(scale)[self.rows.group] * reject)
         t = time.perf_counter()
-        self.last = adjust(_warm(blk, self.last), self.config)
+        self.last = adjust(_warm(blk, self.last), self.config, on_iteration=self._report)
         self.seconds += time.perf_counter() - t
         self.iterations.append(self.last.iterations)
         self.calls += 1
@@ -148,11 +159,14 @@ def quality_control(
     external: str | bool = "local",
     max_cycles: int = 5,
     split_gnss_profiles: bool = False,
+    progress: Progress | None = None,
 ) -> QualityControlResult:
     """VCE + data snooping + final reliability of ``block`` (see the module docstring);
-    ``split_gnss_profiles``: one GNSS variance component per profile."""
+    ``split_gnss_profiles``: one GNSS variance component per profile; ``progress`` is called
+    with the stage (adjustment, snooping, vce), cycle, adjustment, iteration and sigma0."""
     t0 = time.perf_counter()
-    adj = BlockAdjuster(block, config, split_gnss_profiles=split_gnss_profiles)
+    adj = BlockAdjuster(block, config, split_gnss_profiles=split_gnss_profiles,
+                        progress=progress)
     n = adj.rows.n_rows
     active = np.ones(n, bool)
     scale = np.ones(adj.n_groups)
@@ -165,9 +179,10 @@ def quality_control(
         first, _ = analyze(obs, factor, settings)
         scale = robust_scale(obs, first)
         obs, factor = adj(scale, active)
-    for _ in range(max_cycles):
+    for cycle in range(1, max_cycles + 1):
         new = np.zeros(n, bool)
         if snooping:
+            adj.stage = {"stage": "snooping", "cycle": cycle}
             sn = data_snooping(_at_scale(adj, scale), active, settings, multiple, tau,
                                first=(obs, factor), first_cofactors=cof)
             snoops.append(sn)
@@ -175,6 +190,7 @@ def quality_control(
             new = (sn.rejected_round >= 0) & (rounds < 0)
             rounds[new] = sn.rejected_round[new] + max(int(rounds.max()), 0)
             active = rounds < 0
+        adj.stage = {"stage": "vce", "cycle": cycle}
         vce = variance_component_estimation(adj, adj.n_groups, active, scale, threshold,
                                             settings=settings, first=(obs, factor),
                                             first_cofactors=cof)
@@ -184,6 +200,8 @@ def quality_control(
             break
     verified = vces[-1].sigma_verified
     t1 = time.perf_counter()
+    if progress is not None:
+        progress({"stage": "reliability"})
     result, _ = analyze(obs, factor, settings, rejected_round=rounds, verified=verified,
                         external=external, precomputed=cof)
     t2 = time.perf_counter()
