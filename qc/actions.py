@@ -241,3 +241,14 @@ def qc_accept(run_id: int) -> None:
 
     with connect(database()) as conn:
         qcqueries.accept_run(conn, run_id)
+
+
+def predict_design(design: BlockDesign) -> dict[str, Any]:
+    """Reliability of a block design before the flight: r_i, MDB and classes per group."""
+    from qc.summary import prediction_summary
+    from solver.prediction import predict, true_geometry
+    from solver.simulate import nominal
+
+    sim = nominal(design)
+    rel, _ = predict(true_geometry(sim))
+    return prediction_summary(sim.block.name, rel)

@@ -151,7 +151,10 @@ def blocks(as_json: bool = typer.Option(False, "--json")) -> None:
 @app.command("simulate")
 @reports_errors
 def simulate(
-    out_dir: Path = typer.Option(..., "--out", help="Folder to write the block into"),
+    out_dir: Path | None = typer.Option(None, "--out", help="Folder to write the block into"),
+    predict: bool = typer.Option(False, "--predict",
+                                 help="Predict the design's reliability (no measurements)"),
+    as_json: bool = typer.Option(False, "--json", help="With --predict: JSON output"),
     scale: int = typer.Option(13000, help="Photo scale denominator (13000, 19000 or 26000 "
                               "take the method's Table 1 defaults)"),
     strips: int = typer.Option(5), photos_per_strip: int = typer.Option(14),
@@ -183,6 +186,16 @@ def simulate(
         design = design_for_scale(scale, **overrides)
     else:
         design = BlockDesign(photo_scale=float(scale), **overrides)  # type: ignore[arg-type]
+    if predict:
+        result = actions.predict_design(design)
+        if as_json:
+            print_json(result)
+        else:
+            print_prediction(result)
+        if out_dir is None:
+            return
+    if out_dir is None:
+        raise typer.BadParameter("give --out DIR (or --predict)")
     sim = actions.simulate_block(design, out_dir, name)
     b = sim.block
     out.print(f"wrote {out_dir}: {b.n_photos} photos, {b.n_points} points, "
@@ -239,6 +252,17 @@ def _print_run(r: dict[str, Any]) -> None:
         out.print(f"error: {r['error']}", highlight=False)
     if r["summary"]:
         print_summary(r["summary"])
+
+
+def print_prediction(s: dict[str, Any]) -> None:
+    """A design-only prediction as a table."""
+    out.print(f"predicted for {s['block']}: n {s['n_observations']}, u {s['n_unknowns']}, "
+              f"redundancy {s['redundancy']}", highlight=False)
+    rows = [{"group": g["name"], "component": c, "n": n, "unit": g["unit"],
+             "sigma a priori": g["sigma_apriori"], "redundancy": g["global_redundancy"].get(c),
+             "class": g["reliability_class"].get(c), "mean MDB": g["mean_mdb"].get(c)}
+            for g in s["groups"] for c, n in g["n"].items()]
+    print_table(rows, title="Predicted reliability")
 
 
 def print_summary(s: dict[str, Any]) -> None:

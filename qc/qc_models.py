@@ -7,10 +7,11 @@ and QC query at once: the reliability classes, suspect and weak observations, cl
 
 from __future__ import annotations
 
-from sqlalchemy import Double, Text
+from sqlalchemy import Double, Index, Text, text
 from sqlalchemy.orm import Mapped, mapped_column
 
 from qc.models import Base
+from qc.run_models import RunObservation
 
 
 class QcSetting(Base):
@@ -23,6 +24,15 @@ class QcSetting(Base):
     description: Mapped[str] = mapped_column(Text)
 
 
+_observations = RunObservation.__table__.c
+RUN_OBSERVATION_QC_INDEXES = (
+    Index("ix_run_observation_run_id_mdb", _observations.run_id, _observations.mdb),
+    Index("ix_run_observation_run_id_rejected", _observations.run_id,
+          postgresql_where=text("rejected_round IS NOT NULL")),
+)
+"""Indexes of the QC queries on ``run_observation`` (weak: MDB above a limit; suspect:
+rejected by data snooping), created by revision 0003."""
+
 DEFAULT_SETTINGS: tuple[tuple[str, float, str | None, str], ...] = (
     ("redundancy_good", 0.50, None,
      "r >= this: observation well controlled (reliability class good)"),
@@ -30,9 +40,9 @@ DEFAULT_SETTINGS: tuple[tuple[str, float, str | None, str], ...] = (
      "r < this: gross errors poorly detectable (class insufficient); between: fair"),
     ("w_critical", 3.29, None,
      "critical value of Baarda's w-test (alpha0 = 0.1 % two-sided): |w| above it is suspect"),
-    ("mdb_limit_image", 20.0, "um", "MDB above this marks an image observation weak"),
-    ("mdb_limit_control", 0.50, "m", "MDB above this marks a control observation weak"),
-    ("mdb_limit_gnss", 0.50, "m", "MDB above this marks a GNSS centre observation weak"),
+    ("mdb_limit_image", 40.0, "um", "MDB above this marks an image observation weak"),
+    ("mdb_limit_control", 1.0, "m", "MDB above this marks a control observation weak"),
+    ("mdb_limit_gnss", 1.0, "m", "MDB above this marks a GNSS centre observation weak"),
     ("mdb_limit_imu", 0.05, "deg", "MDB above this marks an IMU attitude observation weak"),
     ("claim_tolerance", 0.05, None,
      "verified sigma above the contractor's claim x (1 + this): precision overclaimed"),

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from solver.quality import QualityControlResult
-from solver.reliability_result import ComponentStatistics, GroupStatistics
+from solver.reliability_result import ComponentStatistics, GroupStatistics, ReliabilityResult
 
 UNIT = {"image": ("um", 1000.0), "control": ("m", 1.0), "gnss": ("m", 1.0),
         "imu": ("deg", 180.0 / math.pi)}
@@ -91,4 +91,23 @@ def summary(name: str, qc: QualityControlResult) -> dict[str, Any]:
         },
         "timings": {**base["timings"], **{k: round(v, 4) for k, v in qc.timings.items()}},
         "warnings": base["warnings"],
+    }
+
+
+def prediction_summary(name: str, rel: ReliabilityResult) -> dict[str, Any]:
+    """The summary of a design-only prediction: the same group figures as an adjustment
+    (redundancy numbers, MDB, classes; no residuals, so no RMS or variance factor)."""
+    groups = []
+    for g in rel.groups:
+        entry = group_summary(g)
+        for key in ("sigma_verified", "variance_factor", "rms"):
+            entry.pop(key)
+        groups.append(entry)
+    return {
+        "block": name,
+        "predicted": True,
+        "n_observations": rel.n_observations,
+        "n_unknowns": rel.n_unknowns,
+        "redundancy": rel.redundancy,
+        "groups": groups,
     }
