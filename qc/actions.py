@@ -6,7 +6,7 @@ import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -14,15 +14,15 @@ from qc import cluster, migrate, queue
 from qc.archive import ArchivedBlock, archive_block
 from qc.db import connect
 from qc.errors import AlreadyArchivedError, DatabaseError
-from qc.exchange.convert import from_solver_block, to_solver_block
 from qc.exchange.reader import read_block
-from qc.exchange.truth import write_truth
 from qc.exchange.writer import write_block
 from qc.repository import find_block, list_blocks, load_block_file
-from qc.runconfig import RunConfig
-from solver.block import Block
-from solver.quality import QualityControlResult
-from solver.simulate import BlockDesign, SimulatedBlock, simulate
+
+if TYPE_CHECKING:  # the solver is imported by the verbs that use it: the CLI starts fast
+    from qc.runconfig import RunConfig
+    from solver.block import Block
+    from solver.quality import QualityControlResult
+    from solver.simulate import BlockDesign, SimulatedBlock
 
 
 def database() -> str:
@@ -105,6 +105,10 @@ def blocks() -> list[dict[str, Any]]:
 
 def simulate_block(design: BlockDesign, out: Path, name: str | None = None) -> SimulatedBlock:
     """Simulate a block of ``design`` and write it (exchange format + ``truth/``) to ``out``."""
+    from qc.exchange.convert import from_solver_block
+    from qc.exchange.truth import write_truth
+    from solver.simulate import simulate
+
     sim = simulate(design)
     block = dataclasses.replace(sim.block, name=name) if name else sim.block
     write_block(from_solver_block(block, sim.photo_strip,
@@ -157,6 +161,7 @@ class Adjusted:
 
 def adjust_folder(path: Path, config: RunConfig) -> Adjusted:
     """QC-adjust a block from its exchange-format files, without any database."""
+    from qc.exchange.convert import to_solver_block
     from qc.qcrun import run_quality_control
     from qc.summary import summary
 

@@ -26,12 +26,14 @@ class QcSetting(Base):
 
 _observations = RunObservation.__table__.c
 RUN_OBSERVATION_QC_INDEXES = (
-    Index("ix_run_observation_run_id_mdb", _observations.run_id, _observations.mdb),
+    Index("ix_run_observation_run_id_kind_redundancy", _observations.run_id,
+          _observations.kind, _observations.redundancy),
     Index("ix_run_observation_run_id_rejected", _observations.run_id,
           postgresql_where=text("rejected_round IS NOT NULL")),
 )
-"""Indexes of the QC queries on ``run_observation`` (weak: MDB above a limit; suspect:
-rejected by data snooping), created by revision 0003."""
+"""Indexes of the QC queries on ``run_observation`` (weak observations of one kind in the
+order of their redundancy numbers; suspect: rejected by data snooping), created by revision
+0003."""
 
 DEFAULT_SETTINGS: tuple[tuple[str, float, str | None, str], ...] = (
     ("redundancy_good", 0.50, None,

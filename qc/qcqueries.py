@@ -57,6 +57,8 @@ def selected_blocks(conn: psycopg.Connection, where: BlockFilter) -> list[int]:
 
 
 def _rows(conn: psycopg.Connection, name: str, params: dict[str, Any]) -> list[dict[str, Any]]:
+    # JIT compilation costs more (0.1-2 s) than these index-driven queries take to run
+    conn.execute("SET LOCAL jit = off")
     with conn.cursor(row_factory=dict_row) as cur:
         return list(cur.execute(sql(f"qc/{name}.sql"), params).fetchall())
 
@@ -67,12 +69,24 @@ def block_query(conn: psycopg.Connection, name: str, where: BlockFilter,
     return _rows(conn, name, {"block_ids": selected_blocks(conn, where), **params})
 
 
+def thresholds(conn: psycopg.Connection) -> dict[str, float]:
+    """The QC thresholds by name (``atqc.qc_thresholds``); every one must be set."""
+    with conn.cursor(row_factory=dict_row) as cur:
+        row = cur.execute("SELECT * FROM atqc.qc_thresholds").fetchone()
+    assert row is not None
+    missing = [k for k, v in row.items() if v is None]
+    if missing:
+        raise NotFoundError(f"atqc.qc_setting has no {', '.join(missing)}")
+    return {k: float(v) for k, v in row.items()}
+
+
 def spatial_query(conn: psycopg.Connection, name: str, where: BlockFilter,
                   place: SpatialFilter, limit: int | None, **params: Any
                   ) -> list[dict[str, Any]]:
-    """Rows of a QC query that also filters by place and takes a row limit."""
+    """Rows of a QC query that also filters by place and takes a row limit; the thresholds
+    are passed as parameters (the planner then sees how selective they are)."""
     return block_query(conn, name, where, within=place.within, edge=place.edge,
-                       limit=limit, **params)
+                       limit=limit, **thresholds(conn), **params)
 
 
 def observations(conn: psycopg.Connection, which: str, where: BlockFilter,

@@ -31,12 +31,14 @@ from __future__ import annotations
 import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from qc.errors import AtqcError
 from solver.config import AdjustmentConfig
 from solver.errors import ConfigError
-from solver.reliability_result import TestSettings
+
+if TYPE_CHECKING:
+    from solver.reliability_result import TestSettings
 
 VERSION = 1
 
@@ -100,6 +102,8 @@ class RunConfig:
 
     @property
     def test_settings(self) -> TestSettings:
+        from solver.reliability_result import TestSettings
+
         r, s = self.reliability, self.snooping
         return TestSettings(critical_w=s.critical_w, delta0=r.delta0,
                             untestable_below=r.untestable_below)

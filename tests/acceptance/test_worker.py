@@ -13,9 +13,12 @@ import numpy as np
 import psycopg
 import pytest
 
+from qc import queue
+from qc.db import connect
 from qc.exchange.convert import to_solver_block
 from qc.exchange.reader import read_block
 from qc.qcrun import run_quality_control
+from qc.repository import find_block
 from qc.runconfig import RunConfig
 from tests.acceptance.cli import ATQC, atqc
 
@@ -113,7 +116,9 @@ def test_a_killed_worker_is_replaced_after_its_lease(db_url: str, tmp_path: Path
 def test_two_workers_do_twenty_runs_exactly_once(db_url: str, tmp_path: Path) -> None:
     simulated(tmp_path, db_url, "small", "--strips", "2", "--photos-per-strip", "6",
               "--seed", "4")
-    runs = [queued(db_url, "small") for _ in range(20)]
+    with connect(db_url) as c:
+        block_id = find_block(c, "small")
+        runs = [queue.enqueue(c, block_id, RunConfig().to_json()) for _ in range(20)]
     workers = [worker(db_url, "--drain") for _ in range(2)]
     logs = [w.communicate(timeout=600)[0] for w in workers]
     assert all(w.returncode == 0 for w in workers), logs

@@ -16,4 +16,4 @@ SELECT i.block, i.version, c.run_id, c.photo, c.profile, c.residual_x, c.residua
         OR ST_Within(c.geom, atqc.in_srid(ST_GeomFromEWKT(%(within)s), ST_SRID(c.geom))))
    AND (%(edge)s::float8 IS NULL OR ST_DWithin(c.geom, ST_Boundary(i.footprint), %(edge)s))
  ORDER BY i.block, i.version, c.redundancy_horizontal NULLS FIRST, c.photo
- LIMIT %(limit)s;
+ LIMIT %(limit)s::bigint;

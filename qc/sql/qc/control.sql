@@ -13,4 +13,4 @@ SELECT i.block, i.version, c.run_id, c.point, c.use, c.residual_x, c.residual_y,
         OR ST_Within(c.geom, atqc.in_srid(ST_GeomFromEWKT(%(within)s), ST_SRID(c.geom))))
    AND (%(edge)s::float8 IS NULL OR ST_DWithin(c.geom, ST_Boundary(i.footprint), %(edge)s))
  ORDER BY i.block, i.version, c.max_mdb DESC NULLS LAST, c.point
- LIMIT %(limit)s;
+ LIMIT %(limit)s::bigint;

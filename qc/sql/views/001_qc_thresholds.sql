@@ -21,13 +21,6 @@ LANGUAGE sql IMMUTABLE AS $$
                 ELSE 'insufficient' END
 $$;
 
--- The MDB limit of an observation kind, in the kind's unit (image um, m, IMU deg).
-CREATE FUNCTION atqc.mdb_limit(t atqc.qc_thresholds, kind text) RETURNS double precision
-LANGUAGE sql IMMUTABLE AS $$
-    SELECT CASE kind WHEN 'image' THEN t.mdb_limit_image WHEN 'control' THEN t.mdb_limit_control
-                     WHEN 'gnss' THEN t.mdb_limit_gnss WHEN 'imu' THEN t.mdb_limit_imu END
-$$;
-
 -- Geometry g in SRID srid: a geometry without SRID is taken as being in it; NULL when one
 -- of the two is a local frame (SRID 0) and the other is not.
 CREATE FUNCTION atqc.in_srid(g geometry, srid integer) RETURNS geometry
