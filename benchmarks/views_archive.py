@@ -107,8 +107,80 @@ def sizes(url: str) -> dict[str, Any]:
                      "observation rows"), row, strict=True))
 
 
-def time_queries(url: str, repeat: int, plans: bool) -> None:
-    raise NotImplementedError
+VIEWS = ("block_info", "accepted_run", "group_result", "block_characteristics",
+         "block_gnss_reliability", "scale_summary", "gnss_precision_sample",
+         "group_scale_summary", "group_precision_sample", "gnss_centre_reliability",
+         "control_point_reliability", "gnss_profile_result", "contractor_claim")
+
+
+def queries(conn: psycopg.Connection) -> list[tuple[str, str, dict[str, Any]]]:
+    """(label, SQL, parameters) of every view and ``atqc qc`` query, as the CLI runs them."""
+    from qc.db import sql
+    from qc.qcqueries import BlockFilter, selected_blocks, thresholds
+
+    every = selected_blocks(conn, BlockFilter())
+    row = conn.execute("SELECT block_id FROM atqc.accepted_run ORDER BY block_id DESC "
+                       "LIMIT 1").fetchone()
+    one = [row[0]] if row else []
+    place = {"within": None, "edge": None, "limit": 1000, **thresholds(conn)}
+    out: list[tuple[str, str, dict[str, Any]]] = [
+        (f"view {v}", f"SELECT * FROM atqc.{v}", {}) for v in VIEWS]
+    out += [
+        ("view observation_detail, one block",
+         "SELECT * FROM atqc.observation_detail WHERE block_id = %(b)s AND kind = 'gnss'",
+         {"b": one[0] if one else None}),
+    ]
+    for name in ("characteristics", "gnss", "scales", "precision", "groups", "group_scales",
+                 "group_precision", "profiles"):
+        out.append((f"qc {name}", sql(f"qc/{name}.sql"), {"block_ids": every}))
+    out.append(("qc claims", sql("qc/claims.sql"), {"block_ids": every, "overclaimed": False}))
+    for name in ("suspect", "weak"):
+        out.append((f"qc {name}", sql(f"qc/{name}.sql"),
+                    {"block_ids": every, "kind": None, **place}))
+        out.append((f"qc {name} --kind gnss", sql(f"qc/{name}.sql"),
+                    {"block_ids": every, "kind": "gnss", **place}))
+        out.append((f"qc {name} --block (one)", sql(f"qc/{name}.sql"),
+                    {"block_ids": one, "kind": None, **place}))
+    for name in ("control", "centres"):
+        out.append((f"qc {name}", sql(f"qc/{name}.sql"),
+                    {"block_ids": every, "weak": False, **place, "limit": 100000}))
+        out.append((f"qc {name} --weak", sql(f"qc/{name}.sql"),
+                    {"block_ids": every, "weak": True, **place, "limit": 100000}))
+    out.append(("qc centres --edge 500", sql("qc/centres.sql"),
+                {"block_ids": every, "weak": False, **place, "edge": 500.0,
+                 "limit": 100000}))
+    out.append(("qc suspect --within", sql("qc/suspect.sql"),
+                {"block_ids": every, "kind": None, **place,
+                 "within": "POLYGON((-5000 -5000, 5000 -5000, 5000 5000, -5000 5000, "
+                           "-5000 -5000))"}))
+    return out
+
+
+def time_queries(url: str, repeat: int, plans: bool, jit: bool) -> None:
+    """Best-of-``repeat`` time of each query, rows returned; plans with ``plans``. The
+    queries run as ``atqc_reader`` (as QGIS and the reports do; JIT off for that role)."""
+    with psycopg.connect(conninfo(url), autocommit=True) as conn:
+        conn.execute("VACUUM (ANALYZE)")  # a settled archive, as autovacuum leaves it
+    scheme, rest = url.split("://", 1)
+    reader = f"{scheme}://atqc_reader@{rest.rsplit('@', 1)[-1]}"
+    with psycopg.connect(conninfo(reader), autocommit=True) as conn:
+        if jit:
+            conn.execute("SET jit = on")
+        slow = []
+        for label, query, params in queries(conn):
+            best, n = math.inf, 0
+            for _ in range(repeat):
+                t = time.perf_counter()
+                n = len(conn.execute(query, params).fetchall())
+                best = min(best, time.perf_counter() - t)
+            flag = "" if best < 0.5 else "  > 0.5 s"
+            print(f"{label:42} {best * 1000:9.1f} ms  {n:7} rows{flag}", flush=True)
+            if best >= 0.5:
+                slow.append(label)
+            if plans:
+                plan = conn.execute("EXPLAIN (ANALYZE, BUFFERS) " + query, params).fetchall()
+                print("\n".join("    " + r[0] for r in plan), flush=True)
+        print(f"slower than 0.5 s: {', '.join(slow) or 'none'}")
 
 
 def main() -> None:
@@ -118,15 +190,18 @@ def main() -> None:
     p.add_argument("--scale", type=float, default=1.0, help="photos per block x this")
     p.add_argument("--rebuild", action="store_true", help="drop the archive and build it anew")
     p.add_argument("--build-only", action="store_true")
+    p.add_argument("--time-only", action="store_true", help="time the archive as it is")
     p.add_argument("--plans", action="store_true", help="print each query plan")
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--jit", action="store_true", help="SET jit = on for the queries")
     args = p.parse_args()
     url = database(args.database, args.rebuild)
-    build(url, args.scale)
+    if not args.time_only:
+        build(url, args.scale)
     print(", ".join(f"{k} {v:,}" for k, v in sizes(url).items()), flush=True)
     if args.build_only:
         return
-    time_queries(url, args.repeat, args.plans)
+    time_queries(url, args.repeat, args.plans, jit=args.jit)
 
 
 if __name__ == "__main__":

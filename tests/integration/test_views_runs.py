@@ -90,7 +90,7 @@ def run_group(url: str, run_id: int, name: str) -> dict[str, Any]:
 
 
 def test_runs_appear_with_their_stored_figures(adjusted: Any) -> None:
-    url, blocks, runs = adjusted
+    url, _blocks, runs = adjusted
     got = {r["block"]: r for r in rows(url, "SELECT * FROM atqc.block_gnss_reliability")}
     assert set(got) == {"blunder", "claimed", "G-2"}
     for b in ("blunder", "claimed"):
@@ -145,7 +145,7 @@ def test_gnss_centres_and_control_points_carry_the_block_srid(adjusted: Any) -> 
 
 
 def test_suspect_observations_are_those_stored(adjusted: Any) -> None:
-    url, blocks, runs = adjusted
+    url, _blocks, runs = adjusted
     expected = rows(url, "SELECT count(*) AS n FROM atqc.run_observation WHERE run_id IN "
                     "(%s, %s) AND (abs(w_test) > 3.29 OR rejected_round IS NOT NULL)",
                     runs["blunder"], runs["claimed"])[0]["n"]
@@ -164,7 +164,7 @@ def test_suspect_observations_are_those_stored(adjusted: Any) -> None:
 
 
 def test_spatial_filters(adjusted: Any) -> None:
-    url, blocks, runs = adjusted
+    url, blocks, _runs = adjusted
     centres = rows(url, "SELECT ST_X(c.geom) AS x, ST_Distance(c.geom, ST_Boundary(b.footprint)) "
                    "AS edge FROM atqc.gnss_centre_reliability c JOIN atqc.block b "
                    "ON b.id = c.block_id WHERE c.block_id = %s", blocks["blunder"])
@@ -186,7 +186,7 @@ def test_spatial_filters(adjusted: Any) -> None:
 
 
 def test_contractor_claim_against_verified(adjusted: Any) -> None:
-    url, blocks, runs = adjusted
+    url, _blocks, runs = adjusted
     with connect(url) as conn:
         claims = block_query(conn, "claims", BlockFilter(block="claimed"), overclaimed=False)
         over = block_query(conn, "claims", BlockFilter(), overclaimed=True)

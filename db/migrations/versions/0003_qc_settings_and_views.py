@@ -1,4 +1,4 @@
-"""QC settings table and the QC views (frozen text of ``qc/sql/views``).
+"""QC settings table, indexes of the QC queries and the QC views (frozen ``qc/sql/views``).
 
 Revision ID: 0003
 Revises: 0002
@@ -22,11 +22,11 @@ SETTINGS: tuple[tuple[str, float, str | None, str], ...] = (
      'r < this: gross errors poorly detectable (class insufficient); between: fair'),
     ('w_critical', 3.29, None,
      "critical value of Baarda's w-test (alpha0 = 0.1 % two-sided): |w| above it is suspect"),
-    ('mdb_limit_image', 20.0, 'um',
+    ('mdb_limit_image', 40.0, 'um',
      'MDB above this marks an image observation weak'),
-    ('mdb_limit_control', 0.5, 'm',
+    ('mdb_limit_control', 1.0, 'm',
      'MDB above this marks a control observation weak'),
-    ('mdb_limit_gnss', 0.5, 'm',
+    ('mdb_limit_gnss', 1.0, 'm',
      'MDB above this marks a GNSS centre observation weak'),
     ('mdb_limit_imu', 0.05, 'deg',
      'MDB above this marks an IMU attitude observation weak'),
@@ -57,13 +57,6 @@ LANGUAGE sql IMMUTABLE AS $$
                 WHEN r >= good THEN 'good'
                 WHEN r >= insufficient THEN 'fair'
                 ELSE 'insufficient' END
-$$;
-
--- The MDB limit of an observation kind, in the kind's unit (image um, m, IMU deg).
-CREATE FUNCTION atqc.mdb_limit(t atqc.qc_thresholds, kind text) RETURNS double precision
-LANGUAGE sql IMMUTABLE AS $$
-    SELECT CASE kind WHEN 'image' THEN t.mdb_limit_image WHEN 'control' THEN t.mdb_limit_control
-                     WHEN 'gnss' THEN t.mdb_limit_gnss WHEN 'imu' THEN t.mdb_limit_imu END
 $$;
 
 -- Geometry g in SRID srid: a geometry without SRID is taken as being in it; NULL when one
@@ -585,12 +578,16 @@ DROP VIEW atqc.accepted_run;
 DROP VIEW atqc.block_info;
 DROP FUNCTION atqc.degrees_per;
 DROP FUNCTION atqc.in_srid;
-DROP FUNCTION atqc.mdb_limit;
 DROP FUNCTION atqc.reliability_class;
 DROP VIEW atqc.qc_thresholds;
 """
 
 GRANTS = "GRANT INSERT, UPDATE, DELETE ON atqc.qc_setting TO atqc_admin;"
+
+# Readers (QGIS, reports) run short index-driven queries whose compile time under JIT
+# (0.1-2 s) exceeds their run time.
+READER_JIT_OFF = "ALTER ROLE atqc_reader SET jit = off;"
+READER_JIT_RESET = "ALTER ROLE atqc_reader RESET jit;"
 
 
 def _execute(text: str) -> None:
@@ -614,10 +611,21 @@ def upgrade() -> None:
     op.bulk_insert(table, [dict(zip(("name", "value", "unit", "description"), s, strict=True))
                            for s in SETTINGS])
     _execute(GRANTS)
+    _execute(READER_JIT_OFF)
+    op.create_index("ix_run_observation_run_id_kind_redundancy", "run_observation",
+                    ["run_id", "kind", "redundancy"], unique=False, schema="atqc")
+    op.create_index("ix_run_observation_run_id_rejected", "run_observation", ["run_id"],
+                    unique=False, schema="atqc",
+                    postgresql_where=sa.text("rejected_round IS NOT NULL"))
     for _name, text in VIEWS:
         _execute(text)
 
 
 def downgrade() -> None:
     _execute(DROP_VIEWS)
+    _execute(READER_JIT_RESET)
+    op.drop_index("ix_run_observation_run_id_rejected", table_name="run_observation",
+                  schema="atqc")
+    op.drop_index("ix_run_observation_run_id_kind_redundancy", table_name="run_observation",
+                  schema="atqc")
     op.drop_table("qc_setting", schema="atqc")
