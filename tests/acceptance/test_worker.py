@@ -173,3 +173,29 @@ def test_readers_never_see_partial_results(db_url: str, tmp_path: Path) -> None:
     for done, counts in seen:
         assert counts == (final if done else (0, 0, 0))
     assert any(not done for done, _ in seen)
+
+
+def test_sigterm_gives_the_run_back_to_the_queue(db_url: str, tmp_path: Path) -> None:
+    simulated(tmp_path, db_url, "term", "--strips", "8", "--photos-per-strip", "40", "--seed", "6")
+    run_id = queued(db_url, "term")
+    proc = worker(db_url, "--lease", "30")
+    deadline = time.monotonic() + 120
+    phase = None
+    while time.monotonic() < deadline and phase != "adjusting":
+        (phase,) = query(db_url, "SELECT progress ->> 'phase' FROM atqc.adjustment_run "
+                         "WHERE id = %s", run_id)[0]
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    log = proc.communicate(timeout=120)[0]
+    assert proc.returncode == 0, log
+    assert f"run {run_id} released" in log
+    (status, attempts, worker_name, lease), = query(
+        db_url, "SELECT status, attempts, worker, lease_expires_at FROM atqc.adjustment_run "
+        "WHERE id = %s", run_id)
+    assert (status, attempts, worker_name, lease) == ("queued", 0, None, None)
+    (n,), = query(db_url, "SELECT count(*) FROM atqc.run_photo WHERE run_id = %s", run_id)
+    assert n == 0
+    atqc("worker", "--once", url=db_url, timeout=600)
+    (status, attempts), = query(db_url, "SELECT status, attempts FROM atqc.adjustment_run "
+                                "WHERE id = %s", run_id)
+    assert (status, attempts) == ("succeeded", 1)
