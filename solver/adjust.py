@@ -73,13 +73,18 @@ class _Step:
 def adjust(block: Block, config: AdjustmentConfig | None = None,
            ap_models: tuple[AdditionalParameterModel | None, ...] | None = None,
            on_iteration: Callable[[IterationRecord], None] | None = None,
+           initial_globals: FloatArray | None = None,
            ) -> AdjustmentResult:
     """Adjust ``block``; ``ap_models`` (one per camera) overrides the configured
     self-calibration models; ``on_iteration`` is called with each iteration's record (for
-    progress displays). Raises :class:`solver.errors.SolverError` subclasses."""
+    progress displays); ``initial_globals`` starts the global parameters (local frame, the
+    order of the layout) from a previous adjustment of the same block and configuration.
+    Raises :class:`solver.errors.SolverError` subclasses."""
     cfg = config or AdjustmentConfig()
     clock = _Clock()
     prep = prepare(block, cfg, ap_models)
+    if initial_globals is not None and initial_globals.shape == prep.state.globals_.shape:
+        prep.state.globals_ = np.array(initial_globals, dtype=np.float64)
     check_datum(block, prep.layout, prep.obs, prep.state.xyz, cfg.free_network)
     check_additional_parameters(block, prep.obs, prep.ap_models)
     if cfg.free_network:

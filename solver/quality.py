@@ -113,7 +113,8 @@ class BlockAdjuster:
         reject = np.where(act, 1.0, REJECT_SCALE)
         blk = scaled_block(self.block, self.rows, np.asarray(scale)[self.rows.group] * reject)
         t = time.perf_counter()
-        self.last = adjust(_warm(blk, self.last), self.config, on_iteration=self._report)
+        self.last = adjust(_warm(blk, self.last), self.config, on_iteration=self._report,
+                           initial_globals=self.last.state.globals_)
         self.seconds += time.perf_counter() - t
         self.iterations.append(self.last.iterations)
         self.calls += 1
