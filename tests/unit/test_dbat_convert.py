@@ -3,28 +3,14 @@
 from __future__ import annotations
 
 import csv
-import importlib.util
-import sys
 import tomllib
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-SXB = REPO.parent / "shared" / "data" / "dbat-sxb"
+from tests.unit.dbat import SXB, load_converter, needs_sxb
 
-pytestmark = pytest.mark.skipif(not (SXB / "sxb.xml").exists(),
-                                reason=f"DBAT sxb block not present at {SXB}")
-
-
-def load_converter() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("dbat_sxb", REPO / "benchmarks" / "dbat_sxb.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["dbat_sxb"] = module
-    spec.loader.exec_module(module)
-    return module
+pytestmark = needs_sxb
 
 
 def _csv(path: Path) -> list[dict[str, str]]:

@@ -9,33 +9,14 @@ coordinates + 42 control coordinates - 30 EO - 1143 point coordinates), check-po
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
-SXB = REPO.parent / "shared" / "data" / "dbat-sxb"
+from tests.unit.dbat import SXB, load_converter, needs_sxb
 
-pytestmark = [
-    pytest.mark.skipif(not (SXB / "sxb.xml").exists(), reason=f"no DBAT sxb block at {SXB}"),
-    pytest.mark.skipif(importlib.util.find_spec("solver.adjust") is None,
-                       reason="the adjustment core (solver.adjust) is not there yet"),
-    pytest.mark.skipif(importlib.util.find_spec("qc.exchange") is None,
-                       reason="the exchange-format reader (qc.exchange) is not there yet"),
-]
-
-
-def _converter() -> Any:
-    spec = importlib.util.spec_from_file_location("dbat_sxb", REPO / "benchmarks" / "dbat_sxb.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["dbat_sxb"] = module
-    spec.loader.exec_module(module)
-    return module
+pytestmark = needs_sxb
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +26,7 @@ def adjusted(tmp_path_factory: pytest.TempPathFactory) -> Any:
     from solver.adjust import adjust
     from solver.initial import initial_values
 
-    folder = _converter().convert(SXB, tmp_path_factory.mktemp("sxb"))
+    folder = load_converter().convert(SXB, tmp_path_factory.mktemp("sxb"))
     block = to_solver_block(read_block(folder))
     assert np.all(np.isnan(block.photo_eo))
     eo, xyz = initial_values(block)
