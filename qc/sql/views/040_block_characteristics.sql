@@ -3,17 +3,28 @@
 -- verified image-coordinate sigma [um], each sigma with its source (qc_run / contractor).
 -- A block with several groups of a kind gets their mean weighted by measurements.
 CREATE VIEW atqc.block_characteristics AS
-WITH counts AS (
-    SELECT b.id AS block_id,
-           (SELECT count(*) FROM atqc.photo p WHERE p.block_id = b.id) AS photos,
-           (SELECT count(*) FROM atqc.object_point o
-             WHERE o.block_id = b.id AND o.kind = 'control') AS gcps,
-           (SELECT count(*) FROM atqc.image_measurement m WHERE m.block_id = b.id)
-           - (SELECT count(*) FROM atqc.object_point o
-                JOIN atqc.image_measurement m ON m.block_id = o.block_id AND m.point_id = o.id
-               WHERE o.block_id = b.id AND m.block_id = b.id AND o.kind <> 'tie')
+WITH photos AS (
+    SELECT p.block_id, count(*) AS photos FROM atqc.photo p GROUP BY p.block_id
+), images AS (
+    SELECT m.block_id, count(*) AS image_measurements
+      FROM atqc.image_measurement m GROUP BY m.block_id
+), control AS (
+    -- control and check points are the points of control_measurement
+    SELECT c.block_id, count(*) FILTER (WHERE o.kind = 'control') AS gcps,
+           sum((SELECT count(*) FROM atqc.image_measurement m
+                 WHERE m.block_id = c.block_id AND m.point_id = c.point_id))
+               AS control_image_measurements
+      FROM atqc.control_measurement c
+      JOIN atqc.object_point o ON o.block_id = c.block_id AND o.id = c.point_id
+     GROUP BY c.block_id
+), counts AS (
+    SELECT b.id AS block_id, coalesce(p.photos, 0) AS photos, coalesce(c.gcps, 0) AS gcps,
+           coalesce(m.image_measurements, 0) - coalesce(c.control_image_measurements, 0)
                AS tie_measurements
       FROM atqc.block b
+      LEFT JOIN photos p ON p.block_id = b.id
+      LEFT JOIN images m ON m.block_id = b.id
+      LEFT JOIN control c ON c.block_id = b.id
 ), sigma AS (
     SELECT g.block_id, x.figure,
            sum(g.sigma_verified * coalesce(g.n_measurements, 1))
