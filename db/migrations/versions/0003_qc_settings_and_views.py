@@ -447,12 +447,15 @@ SELECT o.block_id, o.run_id, m.id AS measurement_id, o.group_id, p.id AS photo_i
                               t.redundancy_good, t.redundancy_insufficient) AS class_z,
        max(abs(o.w_test)) AS max_abs_w, max(abs(o.w_test)) > t.w_critical AS suspect,
        bool_or(o.rejected_round IS NOT NULL) AS rejected, m.geom
-  FROM atqc.observation_result o
+  FROM atqc.accepted_run a
+ CROSS JOIN LATERAL (
+     -- run by run (OFFSET 0 keeps it so), where the run's index on kind applies
+     SELECT a.block_id, r.* FROM atqc.run_observation r
+      WHERE r.run_id = a.run_id AND r.kind = 'gnss' OFFSET 0) o
   JOIN atqc.gnss_measurement m ON m.id = o.measurement_id
   JOIN atqc.photo p ON p.id = m.photo_id
   LEFT JOIN atqc.gnss_profile pr ON pr.id = p.gnss_profile_id
  CROSS JOIN atqc.qc_thresholds t
- WHERE o.kind = 'gnss'
  GROUP BY o.block_id, o.run_id, m.id, o.group_id, p.id, pr.id, t.redundancy_good,
           t.redundancy_insufficient, t.w_critical;
 """),
@@ -480,11 +483,14 @@ SELECT o.block_id, o.run_id, m.id AS measurement_id, pt.id AS point_id, pt.name 
        max(o.mdb) AS max_mdb, max(o.mdb) > t.mdb_limit_control AS weak,
        max(abs(o.w_test)) AS max_abs_w, max(abs(o.w_test)) > t.w_critical AS suspect,
        bool_or(o.rejected_round IS NOT NULL) AS rejected, pt.geom
-  FROM atqc.observation_result o
+  FROM atqc.accepted_run a
+ CROSS JOIN LATERAL (
+     -- run by run (OFFSET 0 keeps it so), where the run's index on kind applies
+     SELECT a.block_id, r.* FROM atqc.run_observation r
+      WHERE r.run_id = a.run_id AND r.kind = 'control' OFFSET 0) o
   JOIN atqc.control_measurement m ON m.id = o.measurement_id
   JOIN atqc.object_point pt ON pt.block_id = m.block_id AND pt.id = m.point_id
  CROSS JOIN atqc.qc_thresholds t
- WHERE o.kind = 'control'
  GROUP BY o.block_id, o.run_id, m.id, pt.block_id, pt.id, t.redundancy_good,
           t.redundancy_insufficient, t.w_critical, t.mdb_limit_control;
 """),
