@@ -159,3 +159,16 @@ def test_view_sql_of_the_migrated_database_equals_the_sql_files(db_url: str) -> 
                for _, name in views.created_objects(views.view_sql(f))}
     assert {"block_characteristics", "block_gnss_reliability", "scale_summary",
             "gnss_precision_sample", "group_result", "accepted_run"} <= created
+
+
+def test_every_view_file_is_frozen_into_a_revision() -> None:
+    """Each view file's text, as it is now, appears in a migration revision."""
+    from qc.migrate import MIGRATIONS
+
+    revisions = "".join(p.read_text() for p in (MIGRATIONS / "versions").glob("*.py"))
+    names: list[str] = []
+    for f in views.view_files():
+        text = views.view_sql(f)
+        assert text in revisions, f"{f} changed since it was frozen: add a revision"
+        names += [name for _, name in views.created_objects(text)]
+    assert len(names) == len(set(names))
