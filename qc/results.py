@@ -13,7 +13,8 @@ import numpy as np
 import numpy.typing as npt
 import psycopg
 
-from qc.archive import FLOAT8, INT8, attach_partition, copy_rows, new_partition, points_ewkb
+from qc.archive import FLOAT8, INT8, attach_partition, copy_rows, new_partition
+from qc.bulk import Column, copy_columns, point_column
 from qc.summary import COMPONENTS
 from solver.reliability import LinearizedObservations
 from solver.reliability_result import ReliabilityResult
@@ -61,17 +62,6 @@ def _f(v: Any) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def column(values: npt.ArrayLike, missing: npt.ArrayLike | None = None) -> list[Any]:
-    """Python values of an array column, None where not finite (or where ``missing``)."""
-    arr = np.asarray(values)
-    out = arr.astype(object)
-    bad = ~np.isfinite(arr) if arr.dtype.kind == "f" else np.zeros(arr.shape, bool)
-    if missing is not None:
-        bad |= np.asarray(missing, dtype=bool)
-    out[bad] = None
-    return list(out.tolist())
-
-
 def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> dict[str, int]:
     """Insert all results of run ``run_id``; returns the number of rows per table."""
     counts = {
@@ -87,6 +77,7 @@ def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome)
 
 
 def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
+    """Per-observation rows, bulk-copied from numpy columns into the run's own partition."""
     obs, st = out.observations, out.reliability.observations
     kind_of_group = np.array([KINDS.index(g.kind) for g in obs.groups], dtype=np.int64)
     kind = kind_of_group[obs.group]
@@ -94,30 +85,30 @@ def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: Run
     for k, name in enumerate(KINDS):
         sel = kind == k
         measurement[sel] = ids.measurement[name][obs.source_row[sel]]
-    group_ids = _group_ids(obs, ids)
     photo = np.where(obs.photo >= 0, ids.photo[np.maximum(obs.photo, 0)], -1)
     point = np.where(obs.point >= 0, ids.point[np.maximum(obs.point, 0)], -1)
-    effect = np.fmax(st.centre_effect, st.point_effect)
+    group = _group_ids(obs, ids)
     table = new_partition(conn, "run_observation", run_id)
-    n = obs.n_rows
-    rows = zip(
-        [run_id] * n, range(n), np.array(KINDS, dtype=object)[kind].tolist(),
-        measurement.tolist(), column(group_ids, group_ids < 0), column(photo, photo < 0),
-        column(point, point < 0), obs.component.tolist(), column(st.residual),
-        st.sigma.tolist(), column(st.redundancy), column(st.w_test), column(st.mdb),
-        column(effect), st.testable.tolist(),
-        column(st.rejected_round, st.rejected_round < 0), strict=True)
-    copy_rows(conn, table, ("run_id", "id", "kind", "measurement_id", "group_id", "photo_id",
-                            "point_id", "component", "residual", "sigma", "redundancy", "w_test",
-                            "mdb", "external_effect", "testable", "rejected_round"),
-              [INT8, INT8, "text", INT8, INT8, INT8, INT8, "int2"] + [FLOAT8] * 6
-              + ["bool", "int2"], rows)
+    copy_columns(conn, f"atqc.{table}", [
+        Column("run_id", np.full(obs.n_rows, run_id, dtype=np.int64)),
+        Column("id", np.arange(obs.n_rows, dtype=np.int64)),
+        Column("kind", np.array(KINDS)[kind]),
+        Column("measurement_id", measurement),
+        Column("group_id", group, group < 0),
+        Column("photo_id", photo, photo < 0),
+        Column("point_id", point, point < 0),
+        Column("component", obs.component.astype(np.int16)),
+        Column("residual", np.asarray(st.residual, dtype=np.float64)),
+        Column("sigma", np.asarray(st.sigma, dtype=np.float64)),
+        Column("redundancy", np.asarray(st.redundancy, dtype=np.float64)),
+        Column("w_test", np.asarray(st.w_test, dtype=np.float64)),
+        Column("mdb", np.asarray(st.mdb, dtype=np.float64)),
+        Column("external_effect", np.fmax(st.centre_effect, st.point_effect)),
+        Column("testable", st.testable.astype(bool)),
+        Column("rejected_round", st.rejected_round.astype(np.int16), st.rejected_round < 0),
+    ])
     attach_partition(conn, "run_observation", run_id)
     return obs.n_rows
-
-
-def _id(v: Any) -> int | None:
-    return None if v < 0 else int(v)
 
 
 def archive_group(ids: BlockIds, name: str) -> int | None:
@@ -134,27 +125,25 @@ def _photos(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcom
     eo = out.adjustment.exterior_orientation
     n = len(eo)
     sig = out.reliability.precision.camera_sigma[: 6 * n].reshape(n, 6)
-    geoms = points_ewkb(eo[:, :3].tolist(), ids.srid)
-    rows = ((run_id, int(ids.photo[i]), *map(float, eo[i]), *map(_f, sig[i]), geoms[i])
-            for i in range(n))
-    copy_rows(conn, "run_photo", ("run_id", "photo_id", "x0", "y0", "z0", "omega", "phi",
-                                  "kappa", "sigma_x0", "sigma_y0", "sigma_z0", "sigma_omega",
-                                  "sigma_phi", "sigma_kappa", "centre"),
-              [INT8, INT8] + [FLOAT8] * 12 + ["bytea"], rows)
-    return n
+    names = ("x0", "y0", "z0", "omega", "phi", "kappa")
+    return copy_columns(conn, "atqc.run_photo", [
+        Column("run_id", np.full(n, run_id, dtype=np.int64)), Column("photo_id", ids.photo),
+        *[Column(c, eo[:, j].astype(np.float64)) for j, c in enumerate(names)],
+        *[Column(f"sigma_{c}", sig[:, j].astype(np.float64)) for j, c in enumerate(names)],
+        point_column("centre", eo[:, :3], ids.srid)])
 
 
 def _points(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:
     res = out.adjustment
     sig = out.reliability.precision.point_sigma
     idx = np.flatnonzero(res.point_adjusted & np.isfinite(res.point_xyz).all(axis=1))
-    geoms = points_ewkb(res.point_xyz[idx].tolist(), ids.srid)
-    rows = ((run_id, int(ids.point[i]), *map(float, res.point_xyz[i]), *map(_f, sig[i]), g)
-            for i, g in zip(idx, geoms, strict=True))
-    copy_rows(conn, "run_point", ("run_id", "point_id", "x", "y", "z", "sigma_x", "sigma_y",
-                                  "sigma_z", "geom"), [INT8, INT8] + [FLOAT8] * 6 + ["bytea"],
-              rows)
-    return len(idx)
+    xyz = res.point_xyz[idx]
+    return copy_columns(conn, "atqc.run_point", [
+        Column("run_id", np.full(len(idx), run_id, dtype=np.int64)),
+        Column("point_id", ids.point[idx]),
+        *[Column(c, xyz[:, j].astype(np.float64)) for j, c in enumerate("xyz")],
+        *[Column(f"sigma_{c}", sig[idx, j].astype(np.float64)) for j, c in enumerate("xyz")],
+        point_column("geom", xyz, ids.srid)])
 
 
 def parameter_kind(name: str) -> str:

@@ -1,0 +1,109 @@
+"""Binary COPY of numpy columns, with no Python loop over the rows.
+
+PostgreSQL's binary COPY gives every field a length (-1 for NULL) followed by its bytes, so a
+row's width depends on which of its fields are NULL (and on the length of its text). Rows
+are grouped by that shape; each group is one fixed-width numpy record array, and the groups'
+bytes are sent one after another (row order does not matter to a table).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import psycopg
+
+HEADER = b"PGCOPY\n\xff\r\n\x00" + bytes(8)
+TRAILER = b"\xff\xff"
+WIRE = {"i8": ">i8", "i4": ">i4", "i2": ">i2", "f8": ">f8", "b1": "?"}
+
+
+@dataclass(frozen=True)
+class Column:
+    """``values`` (int, float, bool, or str for text) and where they are NULL
+    (``null``; default: NaN and infinite floats)."""
+
+    name: str
+    values: npt.NDArray[Any]
+    null: npt.NDArray[np.bool_] | None = None
+
+    def null_mask(self) -> npt.NDArray[np.bool_]:
+        if self.null is not None:
+            return np.asarray(self.null, dtype=bool)
+        if self.values.dtype.kind == "f":
+            return np.asarray(~np.isfinite(self.values), dtype=bool)
+        return np.zeros(len(self.values), dtype=bool)
+
+    def wire(self) -> tuple[npt.NDArray[Any], npt.NDArray[np.int64]]:
+        """The values as sent, and each value's length in bytes."""
+        if self.values.dtype.kind == "S":  # raw bytes of one width (e.g. EWKB points)
+            width = self.values.dtype.itemsize
+            return self.values.view(f"V{width}"), np.full(len(self.values), width,
+                                                          dtype=np.int64)
+        if self.values.dtype.kind in "UO":
+            encoded = np.char.encode(self.values.astype(str), "utf-8")
+            return encoded, np.char.str_len(encoded).astype(np.int64)
+        v = self.values.astype(WIRE[self.values.dtype.str[1:]])
+        return v, np.full(len(v), v.dtype.itemsize, dtype=np.int64)
+
+
+def encode(columns: list[Column]) -> bytes:
+    """The binary COPY stream (header, rows, trailer) of equal-length columns."""
+    wired = [c.wire() for c in columns]
+    lengths = np.column_stack([np.where(c.null_mask(), -1, n) for c, (_, n) in
+                               zip(columns, wired, strict=True)])
+    chunks = [HEADER]
+    for rows in _groups_by_shape(lengths):
+        shape = lengths[rows[0]]
+        fields: list[tuple[str, Any]] = [("count", ">i2")]
+        for j, ((values, _), size) in enumerate(zip(wired, shape, strict=True)):
+            fields.append((f"n{j}", ">i4"))
+            if size >= 0:
+                kind = f"S{size}" if values.dtype.kind == "S" else values.dtype
+                fields.append((f"v{j}", kind))
+        rec = np.empty(len(rows), dtype=np.dtype(fields))
+        rec["count"] = len(columns)
+        for j, ((values, _), size) in enumerate(zip(wired, shape, strict=True)):
+            rec[f"n{j}"] = size
+            if size >= 0:
+                rec[f"v{j}"] = values[rows]
+        chunks.append(rec.tobytes())
+    chunks.append(TRAILER)
+    return b"".join(chunks)
+
+
+def _groups_by_shape(lengths: npt.NDArray[np.int64]) -> list[npt.NDArray[np.intp]]:
+    """Row indices grouped by equal rows of ``lengths`` (each column has few distinct
+    values, so a mixed-radix code of per-column ranks is one integer key per row)."""
+    key = np.zeros(len(lengths), dtype=np.int64)
+    for j in range(lengths.shape[1]):
+        values, rank = np.unique(lengths[:, j], return_inverse=True)
+        key = key * len(values) + rank.ravel()
+    order = np.argsort(key, kind="stable")
+    bounds = np.flatnonzero(np.diff(key[order])) + 1
+    return np.split(order, bounds)
+
+
+def copy_columns(conn: psycopg.Connection, table: str, columns: list[Column]) -> int:
+    """Binary COPY of ``columns`` into ``table``; returns the number of rows."""
+    if not columns or len(columns[0].values) == 0:
+        return 0
+    names = ", ".join(c.name for c in columns)
+    with conn.cursor() as cur, cur.copy(f"COPY {table} ({names}) FROM STDIN (FORMAT BINARY)"
+                                        ) as copy:
+        copy.write(encode(columns))
+    return len(columns[0].values)
+
+
+def point_column(name: str, xyz: npt.NDArray[np.float64], srid: int) -> Column:
+    """PointZ geometries (EWKB with the SRID) of the rows of ``xyz``; NULL where a
+    coordinate is not finite."""
+    import shapely
+
+    ok: npt.NDArray[np.bool_] = np.asarray(np.isfinite(xyz).all(axis=1), dtype=bool)
+    pts = shapely.set_srid(shapely.points(np.where(ok[:, None], xyz, 0.0)), srid)
+    wkb = shapely.to_wkb(pts, include_srid=True, output_dimension=3)
+    width = max((len(w) for w in wkb), default=1)
+    return Column(name, np.array(list(wkb), dtype=f"S{width}"), ~ok)
