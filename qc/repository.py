@@ -79,8 +79,12 @@ def load_block_file(conn: psycopg.Connection, block_id: int) -> BlockFile:
     profiles = tuple(ProfileSpec(**p) for p in _rows(conn, q["profiles"], block_id))
     report = _report(conn, q["report"], block_id, b)
 
-    def rows_of(kind: type, name: str) -> tuple[Any, ...]:
-        return tuple(kind(**r) for r in _rows(conn, q[name], block_id))
+    def rows_of(kind: Any, name: str) -> tuple[Any, ...]:
+        # the queries select the row type's fields in its order (binary: no float parsing)
+        cur = conn.execute(q[name], {"block_id": block_id}, binary=True)
+        assert cur.description is not None
+        assert tuple(c.name for c in cur.description) == kind._fields, name
+        return tuple(map(kind._make, cur.fetchall()))
 
     return BlockFile(
         meta, cameras, groups, profiles,
