@@ -172,3 +172,15 @@ def test_every_view_file_is_frozen_into_a_revision() -> None:
         assert text in revisions, f"{f} changed since it was frozen: add a revision"
         names += [name for _, name in views.created_objects(text)]
     assert len(names) == len(set(names))
+
+
+def test_readers_query_without_jit_and_admins_may_change_settings(
+        paper_archive: psycopg.Connection) -> None:
+    (config,) = paper_archive.execute(
+        "SELECT rolconfig FROM pg_roles WHERE rolname = 'atqc_reader'").fetchone()
+    assert "jit=off" in config
+    (may,) = paper_archive.execute(
+        "SELECT has_table_privilege('atqc_admin', 'atqc.qc_setting', 'UPDATE') "
+        "AND NOT has_table_privilege('atqc_reader', 'atqc.qc_setting', 'UPDATE') "
+        "AND has_table_privilege('atqc_reader', 'atqc.scale_summary', 'SELECT')").fetchone()
+    assert may
