@@ -199,3 +199,69 @@ def test_sigterm_gives_the_run_back_to_the_queue(db_url: str, tmp_path: Path) ->
     (status, attempts), = query(db_url, "SELECT status, attempts FROM atqc.adjustment_run "
                                 "WHERE id = %s", run_id)
     assert (status, attempts) == ("succeeded", 1)
+
+
+class Proxy:
+    """A TCP forwarder to the test server that can be taken down and brought back."""
+
+    def __init__(self, target_port: int) -> None:
+        import socket
+
+        self.target = target_port
+        probe = socket.socket()
+        probe.bind(("127.0.0.1", 0))
+        self.port = probe.getsockname()[1]
+        probe.close()
+        self.server: socket.socket | None = None
+
+    def up(self) -> None:
+        import socket
+        import threading
+
+        self.server = socket.create_server(("127.0.0.1", self.port), reuse_port=False)
+        server = self.server
+
+        def pipe(a: socket.socket, b: socket.socket) -> None:
+            try:
+                while data := a.recv(65536):
+                    b.sendall(data)
+            except OSError:
+                pass
+            finally:
+                a.close()
+                b.close()
+
+        def accept() -> None:
+            while True:
+                try:
+                    client, _ = server.accept()
+                except OSError:
+                    return
+                upstream = socket.create_connection(("127.0.0.1", self.target))
+                threading.Thread(target=pipe, args=(client, upstream), daemon=True).start()
+                threading.Thread(target=pipe, args=(upstream, client), daemon=True).start()
+
+        threading.Thread(target=accept, daemon=True).start()
+
+
+def test_a_worker_waits_for_the_database_and_retries(db_url: str, tmp_path: Path) -> None:
+    simulated(tmp_path, db_url, "retry", "--strips", "2", "--photos-per-strip", "5")
+    run_id = queued(db_url, "retry")
+    port = int(db_url.rsplit(":", 1)[1].split("/")[0])
+    proxy = Proxy(port)
+    name = db_url.rsplit("/", 1)[1]
+    env = {**os.environ, "ATQC_DATABASE_URL": db_url,
+           "ATQC_WORKER_DATABASE_URL":
+               f"postgresql+psycopg://atqc_worker@127.0.0.1:{proxy.port}/{name}"}
+    proc = subprocess.Popen([ATQC, "worker", "--once"], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL)
+    time.sleep(3)  # the database is unreachable: the worker backs off and retries
+    assert proc.poll() is None
+    proxy.up()
+    log = proc.communicate(timeout=120)[0]
+    assert proc.returncode == 0, log
+    assert "database unavailable" in log and "retry in" in log
+    assert f"run {run_id} succeeded" in log
+    (status,), = query(db_url, "SELECT status FROM atqc.adjustment_run WHERE id = %s", run_id)
+    assert status == "succeeded"
