@@ -4,7 +4,7 @@ Prints each phase's time and the rows written; the database is a scratch one on 
 ``ATQC_DATABASE_URL`` (or the private cluster), dropped afterwards.
 
     .venv/bin/python benchmarks/worker_block.py [--strips 34 --photos-per-strip 100]
-        [--no-vce] [--no-snooping] [--multiple]
+        [--no-vce] [--no-snooping] [--single]
 """
 
 from __future__ import annotations
@@ -36,14 +36,15 @@ def main() -> None:
     p.add_argument("--photos-per-strip", type=int, default=100)
     p.add_argument("--no-vce", action="store_true")
     p.add_argument("--no-snooping", action="store_true")
-    p.add_argument("--multiple", action="store_true",
-                   help="snooping rejects several observations per round (no shared photo/point)")
+    p.add_argument("--single", action="store_true",
+                   help="snooping rejects one observation per round (default: several that "
+                        "share no photo or point)")
     args = p.parse_args()
     sim = simulate(design_for_scale(13000, strips=args.strips,
                                     photos_per_strip=args.photos_per_strip, seed=1))
     config = RunConfig.from_dict({"vce": {"enabled": not args.no_vce},
                                   "snooping": {"enabled": not args.no_snooping,
-                                               "multiple": args.multiple}})
+                                               "multiple": not args.single}})
     url, name = scratch_database()
     migrate.upgrade(url)
     try:

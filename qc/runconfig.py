@@ -15,7 +15,7 @@ Example::
     [snooping]
     enabled = true
     critical_w = 3.29            # alpha0 = 0.1 % two-sided
-    multiple = false             # several rejections per round when they share no photo/point
+    multiple = true              # several rejections per round when they share no photo/point
     tau = false                  # Pope's tau test (sigma0 estimated) instead of Baarda's w
 
     [reliability]
@@ -75,7 +75,7 @@ class VceConfig:
 class SnoopingConfig:
     enabled: bool = True
     critical_w: float = 3.29
-    multiple: bool = False
+    multiple: bool = True
     tau: bool = False
 
 
