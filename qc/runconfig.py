@@ -15,7 +15,7 @@ Example::
     [snooping]
     enabled = true
     critical_w = 3.29            # alpha0 = 0.1 % two-sided
-    multiple = true              # several rejections per round when they share no photo/point
+    multiple = true              # several rejections per round, far apart (no shared points)
     tau = false                  # Pope's tau test (sigma0 estimated) instead of Baarda's w
 
     [reliability]

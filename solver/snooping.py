@@ -7,10 +7,10 @@ largest |w| above the critical value (3.29 for alpha0 = 0.1 %) is rejected and t
 re-adjusted; repeat until no |w| exceeds it. With ``tau=True`` the statistic is Pope's
 tau_i = w_i / s0 (sigma0 estimated), compared with the tau critical value for n - u degrees
 of freedom. With ``multiple=True`` a round rejects, from the largest |w| down, every
-measurement above the critical value that shares no photo and no object point with one
-already rejected in that round (faster for large blocks; documented as such in the
-results). A tie point left with fewer than two image measurements is taken out with the
-rejection (``dropped``). Rejected rows keep their residual and record their round.
+measurement above the critical value whose photos are not neighbours (sharing an object
+point) of those of one already rejected in that round (faster for large blocks; documented
+as such in the results). A tie point left with fewer than two image measurements is taken
+out with the rejection (``dropped``). Rejected rows keep their residual and record their round.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from solver.reliability import BoolArray, Cofactors, IntArray, LinearizedObservations
 from solver.reliability_result import (
@@ -71,29 +72,52 @@ def _statistic(result: ReliabilityResult, tau: bool) -> tuple[np.ndarray, float]
 
 def _pick(obs: LinearizedObservations, stat: np.ndarray, crit: float, multiple: bool
           ) -> IntArray:
-    """Units to reject: the worst, or (``multiple``) all above crit not sharing photo/point."""
+    """Units to reject: the worst, or (``multiple``) from the worst down every unit above
+    crit whose photos are not neighbours of a unit already taken in this round.
+
+    A unit's photos are its own and those seeing its point(s); neighbours share an object
+    point. A blunder smears into the w-tests of the observations around it, so only units
+    apart from each other are rejected together; the neighbours are tested again next round.
+    """
     cand = np.flatnonzero(np.nan_to_num(stat, nan=0.0) > crit)
     cand = cand[np.argsort(-stat[cand], kind="stable")]
+    if cand.size == 0:
+        return cand
+    if not multiple:
+        return np.flatnonzero(obs.unit == obs.unit[cand[0]])
+    seeing, neighbours = _photo_graph(obs)
     chosen: list[int] = []
-    photos: set[int] = set()
-    points: set[int] = set()
-    seen: set[int] = set()
+    blocked = np.zeros(seeing.shape[0], dtype=bool)
     for i in cand:
         u = int(obs.unit[i])
-        if u in seen:
+        if u in chosen:
             continue
         rows = np.flatnonzero(obs.unit == u)
-        ph = {int(x) for x in obs.photo[rows] if x >= 0}
-        pt = {int(x) for x in obs.point[rows] if x >= 0}
-        if chosen and (ph & photos or pt & points):
+        photos = _unit_photos(obs, rows, seeing)
+        if blocked[photos].any():
             continue
         chosen.append(u)
-        seen.add(u)
-        photos |= ph
-        points |= pt
-        if not multiple:
-            break
+        blocked[photos] = True
+        blocked[neighbours[photos].indices] = True
     return np.flatnonzero(np.isin(obs.unit, chosen))
+
+
+def _photo_graph(obs: LinearizedObservations) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """(photo x point incidence of the image rows, photo x photo sharing-a-point graph)."""
+    img = (obs.kind == 0) & (obs.photo >= 0) & (obs.point >= 0)
+    n_photos = int(max(obs.photo.max(initial=-1), obs.camera_photo.max(initial=-1))) + 1
+    m = sp.csr_matrix((np.ones(int(img.sum())), (obs.photo[img], obs.point[img])),
+                      shape=(n_photos, obs.n_points))
+    m.data[:] = 1.0
+    return m, (m @ m.T).tocsr()
+
+
+def _unit_photos(obs: LinearizedObservations, rows: IntArray, seeing: sp.csr_matrix
+                 ) -> IntArray:
+    own = obs.photo[rows]
+    points = obs.point[rows]
+    via_points = seeing[:, points[points >= 0]].nonzero()[0] if (points >= 0).any() else []
+    return np.unique(np.concatenate([own[own >= 0], np.asarray(via_points, dtype=np.int64)]))
 
 
 def orphaned_rows(obs: LinearizedObservations, active: BoolArray) -> IntArray:
