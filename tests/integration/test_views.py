@@ -176,11 +176,11 @@ def test_every_view_file_is_frozen_into_a_revision() -> None:
 
 def test_readers_query_without_jit_and_admins_may_change_settings(
         paper_archive: psycopg.Connection) -> None:
-    (config,) = paper_archive.execute(
-        "SELECT rolconfig FROM pg_roles WHERE rolname = 'atqc_reader'").fetchone()
-    assert "jit=off" in config
-    (may,) = paper_archive.execute(
-        "SELECT has_table_privilege('atqc_admin', 'atqc.qc_setting', 'UPDATE') "
-        "AND NOT has_table_privilege('atqc_reader', 'atqc.qc_setting', 'UPDATE') "
-        "AND has_table_privilege('atqc_reader', 'atqc.scale_summary', 'SELECT')").fetchone()
-    assert may
+    (role,) = rows(paper_archive, "SELECT rolconfig FROM pg_roles WHERE rolname = 'atqc_reader'")
+    assert "jit=off" in role["rolconfig"]
+    (may,) = rows(paper_archive,
+                  "SELECT has_table_privilege('atqc_admin', 'atqc.qc_setting', 'UPDATE') "
+                  "AND NOT has_table_privilege('atqc_reader', 'atqc.qc_setting', 'UPDATE') "
+                  "AND has_table_privilege('atqc_reader', 'atqc.scale_summary', 'SELECT') "
+                  "AS ok")
+    assert may["ok"]
