@@ -131,7 +131,9 @@ def _initdb(cluster: Cluster) -> None:
     _prepare_dirs(cluster)
     _run(cluster, ["initdb", "-D", str(cluster.data_dir), "-U", SUPERUSER,
                    "--auth=trust", "-E", "UTF8", "--locale=C.UTF-8"])
-    settings = ["listen_addresses = '127.0.0.1'", f"unix_socket_directories = '{cluster.data_dir}'"]
+    # jit off: the QC views are short OLAP queries that JIT compilation only slows down
+    settings = ["listen_addresses = '127.0.0.1'", f"unix_socket_directories = '{cluster.data_dir}'",
+                "jit = off"]
     if cluster.fast:
         settings += ["fsync = off", "synchronous_commit = off", "full_page_writes = off"]
     conf = cluster.data_dir / "postgresql.conf"

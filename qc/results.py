@@ -112,8 +112,11 @@ def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: Run
 
 
 def archive_group(ids: BlockIds, name: str) -> int | None:
-    """The archive id of a solver group (a split group, ``name.part``, maps to its parent)."""
-    return ids.group.get(name, ids.group.get(name.rsplit(".", 1)[0]))
+    """The archive id of a solver group; a split group (``name.part`` for control, ``name[P01]``
+    for a GNSS profile) maps to its parent."""
+    if name in ids.group:
+        return ids.group[name]
+    return ids.group.get(name.split("[", 1)[0].rsplit(".", 1)[0])
 
 
 def _group_ids(obs: LinearizedObservations, ids: BlockIds) -> IntArray:
