@@ -17,7 +17,8 @@ TRUTH = "truth"
 
 
 def write_truth(sim: SimulatedBlock, out: Path) -> Path:
-    """Write the true EO, points, GNSS errors and injected blunders into ``out/truth``."""
+    """Write the true EO, points, GNSS errors, injected blunders and profile breaks into
+    ``out/truth``."""
     d = out / TRUTH
     d.mkdir(parents=True, exist_ok=True)
     b, t = sim.block, sim.truth
@@ -36,6 +37,9 @@ def write_truth(sim: SimulatedBlock, out: Path) -> Path:
            [(g, *_where(sim, g, int(r)), int(c), repr(float(o)), repr(float(s)))
             for g, r, c, o, s in zip(t.blunders.group, t.blunders.row, t.blunders.component,
                                      t.blunders.offset, t.blunders.size_sigma, strict=True)])
+    _write(d / "profile_breaks.csv", ("gnss_profile", "from_photo", "jump_x", "jump_y", "jump_z"),
+           [(b.profiles[br.profile].name, b.photo_ids[int(first)], *map(repr, map(float, br.jump)))
+            for br, first in zip(t.profile_breaks, t.break_photos, strict=True)])
     return d
 
 

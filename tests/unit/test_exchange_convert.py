@@ -47,3 +47,28 @@ def test_sample_block_in_solver_units(sample_block: Path) -> None:
     row = b.control.point.tolist().index(i)
     np.testing.assert_allclose(b.control.sigma[row], [0.1, 0.1, 0.15])
     assert b.frame.horizontal_epsg == 2180
+
+
+def test_truth_is_written_beside_the_block(tmp_path: Path) -> None:
+    import csv
+
+    from qc.actions import simulate_block
+    from solver.simulate import ProfileBreak
+
+    design = design_for_scale(13000, strips=2, photos_per_strip=6, seed=4,
+                              blunders=(("gnss", 2, 8.0),),
+                              profile_breaks=(ProfileBreak(1, 3, (0.5, 0.0, -0.3)),))
+    sim = simulate_block(design, tmp_path / "b")
+    truth = tmp_path / "b" / "truth"
+    with (truth / "profile_breaks.csv").open() as f:
+        (brk,) = list(csv.DictReader(f))
+    assert brk["gnss_profile"] == sim.block.profiles[1].name
+    assert float(brk["jump_x"]) == 0.5 and float(brk["jump_z"]) == -0.3
+    with (truth / "blunders.csv").open() as f:
+        (blunder,) = list(csv.DictReader(f))
+    assert blunder["group"] == "gnss" and blunder["photo"] == sim.block.photo_ids[2]
+    with (truth / "photos.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == sim.block.n_photos
+    assert float(rows[0]["X0"]) == sim.truth.photo_eo[0, 0]
+    assert read_block(tmp_path / "b").counts()["photos"] == sim.block.n_photos
