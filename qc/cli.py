@@ -10,7 +10,15 @@ import typer
 from qc import actions
 from qc.cli_qc import qc_app
 from qc.errors import AlreadyArchivedError
-from qc.output import err, format_cell, out, print_json, print_table, reports_errors
+from qc.output import (
+    err,
+    format_cell,
+    out,
+    print_json,
+    print_table,
+    reports_errors,
+    show_warnings_briefly,
+)
 
 app = typer.Typer(help="Quality control of aerial-triangulation blocks.", no_args_is_help=True,
                   add_completion=False, pretty_exceptions_enable=False)
@@ -18,6 +26,7 @@ db_app = typer.Typer(help="The database: private cluster or ATQC_DATABASE_URL.",
                      no_args_is_help=True)
 app.add_typer(db_app, name="db")
 app.add_typer(qc_app, name="qc")
+show_warnings_briefly()
 
 
 @db_app.command("start")

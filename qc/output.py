@@ -58,3 +58,15 @@ def format_cell(v: Any) -> str:
     return str(v)
 
 
+
+
+def show_warnings_briefly() -> None:
+    """Print warnings (e.g. the solver's) as one ``atqc: warning:`` line on stderr."""
+    import warnings
+
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: Any = None, line: str | None = None) -> None:
+        err.print(f"[yellow]atqc: warning:[/yellow] {message}", highlight=False,
+                  soft_wrap=True)
+
+    warnings.showwarning = show
