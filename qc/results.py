@@ -158,10 +158,11 @@ def _parameters(conn: psycopg.Connection, run_id: int, out: RunOutcome) -> int:
     res = out.adjustment
     n_eo = 6 * len(res.photo_ids)
     sig = out.reliability.precision.camera_sigma[n_eo:n_eo + len(res.global_names)]
+    tested = {t["name"]: t["significant"] for t in out.summary["parameters"]["tests"]}
     rows = []
     for name, value, s in zip(res.global_names, res.global_values, sig, strict=True):
         sigma = _f(s)
-        significant = None if not sigma else bool(abs(value) > 1.96 * sigma)
+        significant = tested.get(name) if sigma else None
         rows.append((run_id, name, parameter_kind(name), float(value), sigma, significant))
     copy_rows(conn, "run_parameter", ("run_id", "name", "kind", "value", "sigma", "significant"),
               [INT8, "text", "text", FLOAT8, FLOAT8, "bool"], rows)

@@ -89,8 +89,25 @@ def summary(name: str, qc: QualityControlResult) -> dict[str, Any]:
             "max_abs_w": num(np.nanmax(np.abs(st.w_test), initial=0.0)),
             "untestable": int((~st.testable & (st.rejected_round < 0)).sum()),
         },
+        "parameters": _parameters(qc),
         "timings": {**base["timings"], **{k: round(v, 4) for k, v in qc.timings.items()}},
         "warnings": base["warnings"],
+    }
+
+
+def _parameters(qc: QualityControlResult) -> dict[str, Any]:
+    """Global parameters: value, sigma, t = value / sigma, significance (|t| > 1.96), and
+    the pairs correlated above 0.9 (local frame, solver units; see docs/adjust-json.md)."""
+    tests, names = qc.parameters, qc.adjustment.global_names
+    if tests is None:
+        return {"tests": [], "high_correlations": []}
+    return {
+        "tests": [{"name": n, "value": num(v), "sigma": num(s), "t": num(t),
+                   "significant": bool(sig)}
+                  for n, v, s, t, sig in zip(names, tests.value, tests.sigma, tests.t,
+                                             tests.significant, strict=True)],
+        "high_correlations": [[names[i], names[j], num(tests.correlation[i, j])]
+                              for i, j in tests.high],
     }
 
 

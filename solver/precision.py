@@ -31,13 +31,27 @@ class ParameterTest:
     high: tuple[tuple[int, int], ...]
 
 
+def _camera_block(cof: Cofactors, cols: IntArray) -> FloatArray:
+    """Q_cc[cols][:, cols]: from the selected inverse where the factor's pattern holds it,
+    else by solving S X = E for the unit columns E (a few global parameters: cheap)."""
+    try:
+        return np.asarray(cof.selected.block(cols, cols), dtype=np.float64)
+    except KeyError:
+        n = int(cof.camera_diagonal.shape[0])
+        e = np.zeros((n, len(cols)))
+        e[cols, np.arange(len(cols))] = 1.0
+        x = np.asarray(cof.factor(e))
+        q = x[cols]
+        return np.asarray(0.5 * (q + q.T), dtype=np.float64)
+
+
 def parameter_tests(
     cof: Cofactors, columns: IntArray, values: FloatArray, sigma0: float,
     critical: float = 1.96, threshold: float = 0.9,
 ) -> ParameterTest:
     """Significance and correlations of the parameters at camera-side ``columns``."""
     cols = np.asarray(columns, dtype=np.int64)
-    q = cof.selected.block(cols, cols)
+    q = _camera_block(cof, cols)
     d = np.sqrt(np.maximum(np.diag(q), 0.0))
     sigma = sigma0 * d
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -27,6 +27,7 @@ import numpy as np
 from solver.adjust import adjust
 from solver.block import Block
 from solver.config import AdjustmentConfig
+from solver.precision import ParameterTest, parameter_tests
 from solver.reliability import BoolArray, FloatArray, IntArray, LinearizedObservations
 from solver.reliability_adapter import (
     camera_factor,
@@ -130,7 +131,9 @@ class QualityControlResult:
     """The outcome of :func:`quality_control`: the final ``adjustment`` and its
     ``reliability`` (with ``rejected_round`` and the verified sigmas), the final
     ``observations`` rows, the group ``scale`` factors (verified sigma = a-priori sigma x
-    scale), every VCE and snooping pass, the number of adjustments and timings [s]."""
+    scale), every VCE and snooping pass, the number of adjustments and timings [s];
+    ``parameters`` the significance tests and high correlations of the global parameters
+    (self-calibration, shift/drift, lever arm, boresight; :mod:`solver.precision`)."""
 
     adjustment: AdjustmentResult
     reliability: ReliabilityResult
@@ -142,6 +145,7 @@ class QualityControlResult:
     rejected_round: IntArray
     adjustments: int
     timings: dict[str, float]
+    parameters: ParameterTest | None = None
 
 
 def _at_scale(adj: BlockAdjuster, scale: FloatArray
@@ -203,11 +207,21 @@ def quality_control(
     t1 = time.perf_counter()
     if progress is not None:
         progress({"stage": "reliability"})
-    result, _ = analyze(obs, factor, settings, rejected_round=rounds, verified=verified,
-                        external=external, precomputed=cof)
+    result, final_cof = analyze(obs, factor, settings, rejected_round=rounds,
+                                verified=verified, external=external, precomputed=cof)
     t2 = time.perf_counter()
     return QualityControlResult(adj.last, result, obs, scale, verified, tuple(vces),
                                 tuple(snoops), rounds, adj.calls + 1,
                                 {"total": t2 - t0, "adjustments": adj.seconds,
                                  "final_reliability": t2 - t1,
-                                 "iterations": float(sum(adj.iterations))})
+                                 "iterations": float(sum(adj.iterations))},
+                                _global_tests(adj.last, final_cof, result.precision.sigma0))
+
+
+def _global_tests(res: AdjustmentResult, cof: Any, sigma0: float) -> ParameterTest | None:
+    """Significance and correlations of the global parameters of the final adjustment."""
+    n_eo = 6 * len(res.photo_ids)
+    if not res.global_names:
+        return None
+    columns = np.arange(n_eo, n_eo + len(res.global_names))
+    return parameter_tests(cof, columns, res.state.globals_, sigma0)

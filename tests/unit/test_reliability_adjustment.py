@@ -97,3 +97,26 @@ def test_summary_is_json_and_parameter_tests_match_dense() -> None:
     rho = q / np.sqrt(np.outer(np.diag(q), np.diag(q)))
     np.testing.assert_allclose(tests.correlation, rho, atol=1e-9)
     assert all(abs(rho[i, j]) > 0.9 for i, j in tests.high)
+
+
+def test_all_global_parameter_correlations_match_dense() -> None:
+    """Shifts of different profiles are not coupled on the factor's pattern: solved for."""
+    from solver.precision import parameter_tests
+    from tests.unit.reliability_blocks import design_matrix
+
+    sim = simulate(design_for_scale(13000, strips=3, photos_per_strip=5,
+                                    tie_points_per_photo=15, seed=2))
+    res = adjust(sim.block, EBNER)
+    obs = linearized_observations(res.normal, sim.block)
+    _, cof = analyze(obs, camera_factor(res.normal))
+    n_eo = 6 * sim.block.n_photos
+    cols = np.arange(n_eo, n_eo + len(res.global_names))
+    tests = parameter_tests(cof, cols, res.state.globals_, res.sigma0)
+    a = design_matrix(obs).toarray()
+    n = a.T @ (obs.weight[:, None] * a)
+    unused = np.abs(n).sum(axis=0) == 0
+    n[unused, unused] = 1.0
+    q = np.linalg.inv(n)[np.ix_(cols, cols)]
+    np.testing.assert_allclose(tests.sigma, res.sigma0 * np.sqrt(np.diag(q)), rtol=1e-9)
+    rho = q / np.sqrt(np.outer(np.diag(q), np.diag(q)))
+    np.testing.assert_allclose(tests.correlation, rho, atol=1e-9)
