@@ -15,6 +15,7 @@ import os
 import pwd
 import shutil
 import socket
+import stat
 import subprocess
 import sys
 import time
@@ -107,10 +108,19 @@ def _run(cluster: Cluster, args: list[str], check: bool = True) -> subprocess.Co
 def _prepare_dirs(cluster: Cluster) -> None:
     cluster.home.mkdir(parents=True, exist_ok=True)
     parent = cluster.data_dir.parent
+    if parent != cluster.home:  # a shared directory (/var/tmp): never follow a planted link
+        try:
+            os.mkdir(parent, 0o700)
+        except FileExistsError:
+            st = os.lstat(parent)
+            allowed = {0, pwd.getpwnam(cluster.run_as).pw_uid if cluster.run_as else os.geteuid()}
+            if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode) or st.st_uid not in allowed:
+                raise ClusterError(f"{parent} exists and is not a directory of this cluster's: "
+                                   "remove it or set ATQC_HOME to a traversable place") from None
     parent.mkdir(parents=True, exist_ok=True)
     if cluster.run_as:
         pw = pwd.getpwnam(cluster.run_as)
-        os.chown(parent, pw.pw_uid, pw.pw_gid)
+        os.chown(parent, pw.pw_uid, pw.pw_gid, follow_symlinks=False)
     if parent != cluster.home:
         print(f"atqc: cluster data in {parent} ({cluster.home} is not traversable by "
               f"{cluster.run_as})", file=sys.stderr)

@@ -208,6 +208,9 @@ def _iterations(conn: psycopg.Connection, run_id: int, out: RunOutcome) -> int:
 
     rows: list[tuple[Any, ...]] = []
     for stage in out.stages:
+        if not stage.history:  # a VCE or snooping stage: its figures are in the detail
+            rows.append((run_id, len(rows) + 1, stage.stage, stage.round, 0, None, None, None,
+                         None, Jsonb(stage.detail)))
         for h in stage.history:
             rows.append((run_id, len(rows) + 1, stage.stage, stage.round, h.iteration,
                          _f(h.cost), _f(h.sigma0), _f(h.step), _f(h.damping),

@@ -122,10 +122,10 @@ class Worker:
                 delay = min(delay * 2, 30.0)
 
     def _work(self, claim: Claim) -> None:
-        self.log(f"worker {self.name}: run {claim.run_id} (block {claim.block_id}), "
-                 f"attempt {claim.attempt}/{claim.max_attempts}")
         progress = Progress()
         try:
+            self.log(f"worker {self.name}: run {claim.run_id} (block {claim.block_id}), "
+                     f"attempt {claim.attempt}/{claim.max_attempts}")
             with self._heartbeat(claim, progress):
                 self.process(self.url, claim, progress)
             self.log(f"worker {self.name}: run {claim.run_id} succeeded")
@@ -159,7 +159,8 @@ class Worker:
                         if not queue.heartbeat(conn, claim, self.lease_seconds,
                                                progress.snapshot()):
                             return
-                except psycopg.OperationalError:
+                except Exception as exc:  # the lease must not lapse silently: keep beating
+                    self.log(f"worker {self.name}: heartbeat of run {claim.run_id}: {exc}")
                     continue
 
         thread = threading.Thread(target=beat, name=f"heartbeat-{claim.run_id}", daemon=True)

@@ -75,6 +75,9 @@ def test_stored_results_equal_the_solver_result(db_url: str, tmp_path: Path) -> 
                         "WHERE run_id = %s "
                         "ORDER BY p.id", run_id))
     np.testing.assert_allclose(eo, qc.adjustment.exterior_orientation, rtol=0, atol=1e-6)
+    stages = {r[0] for r in query(db_url, "SELECT stage FROM atqc.run_iteration "
+                                  "WHERE run_id = %s", run_id)}
+    assert stages == {"adjustment", "vce", "snooping"}
     n_par = query(db_url, "SELECT count(*) FROM atqc.run_parameter WHERE run_id = %s", run_id)
     assert n_par[0][0] == len(qc.adjustment.global_names)
     n_cp = query(db_url, "SELECT count(*) FROM atqc.run_check_point WHERE run_id = %s", run_id)
