@@ -48,6 +48,13 @@ def queued(url: str, block: str) -> int:
     return int(atqc("run", block, url=url).stdout.split()[-1])
 
 
+def queued_slowly(url: str, block: str, tmp_path: Path) -> int:
+    """Queue a run that takes long enough to interrupt: one rejection per snooping round."""
+    slow = tmp_path / "slow.toml"
+    slow.write_text("[snooping]\nmultiple = false\n")
+    return int(atqc("run", block, "--config", str(slow), url=url).stdout.split()[-1])
+
+
 def test_stored_results_equal_the_solver_result(db_url: str, tmp_path: Path) -> None:
     folder = simulated(tmp_path, db_url, "sim", "--strips", "3", "--photos-per-strip", "8",
                        "--seed", "11", "--imu", "--check-points", "2")
@@ -94,7 +101,7 @@ def test_stored_results_equal_the_solver_result(db_url: str, tmp_path: Path) -> 
 
 def test_a_killed_worker_is_replaced_after_its_lease(db_url: str, tmp_path: Path) -> None:
     simulated(tmp_path, db_url, "big", "--strips", "8", "--photos-per-strip", "40", "--seed", "2")
-    run_id = queued(db_url, "big")
+    run_id = queued_slowly(db_url, "big", tmp_path)
     first = worker(db_url, "--once", "--lease", "3")
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -180,7 +187,7 @@ def test_readers_never_see_partial_results(db_url: str, tmp_path: Path) -> None:
 
 def test_sigterm_gives_the_run_back_to_the_queue(db_url: str, tmp_path: Path) -> None:
     simulated(tmp_path, db_url, "term", "--strips", "8", "--photos-per-strip", "40", "--seed", "6")
-    run_id = queued(db_url, "term")
+    run_id = queued_slowly(db_url, "term", tmp_path)
     proc = worker(db_url, "--lease", "30")
     deadline = time.monotonic() + 120
     phase = None
