@@ -16,6 +16,7 @@ import psycopg
 import shapely
 from psycopg.types.json import Jsonb
 
+from qc.bulk import ewkb_points
 from qc.errors import AlreadyArchivedError, DuplicateBlockError
 from qc.exchange.model import ANGLE_TO_RAD, BlockFile
 
@@ -196,9 +197,7 @@ def points_ewkb(xyz: Sequence[Sequence[float | None]], srid: int) -> list[bytes 
     arr = np.array([[np.nan if v is None else v for v in r] for r in xyz], dtype=float)
     if arr.size == 0:
         return []
-    geoms = shapely.set_srid(shapely.points(arr), srid)
-    wkb = shapely.to_wkb(geoms, include_srid=True, output_dimension=3)
-    ok = np.isfinite(arr).all(axis=1)
+    wkb, ok = ewkb_points(arr, srid)
     return [bytes(w) if good else None for w, good in zip(wkb, ok, strict=True)]
 
 

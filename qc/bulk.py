@@ -97,13 +97,18 @@ def copy_columns(conn: psycopg.Connection, table: str, columns: list[Column]) ->
     return len(columns[0].values)
 
 
-def point_column(name: str, xyz: npt.NDArray[np.float64], srid: int) -> Column:
-    """PointZ geometries (EWKB with the SRID) of the rows of ``xyz``; NULL where a
-    coordinate is not finite."""
+def ewkb_points(xyz: npt.NDArray[np.float64], srid: int
+                ) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
+    """EWKB PointZ (with the SRID) of each row of ``xyz``, and which rows are finite."""
     import shapely
 
     ok: npt.NDArray[np.bool_] = np.asarray(np.isfinite(xyz).all(axis=1), dtype=bool)
     pts = shapely.set_srid(shapely.points(np.where(ok[:, None], xyz, 0.0)), srid)
-    wkb = shapely.to_wkb(pts, include_srid=True, output_dimension=3)
+    return shapely.to_wkb(pts, include_srid=True, output_dimension=3), ok
+
+
+def point_column(name: str, xyz: npt.NDArray[np.float64], srid: int) -> Column:
+    """PointZ geometries of the rows of ``xyz``; NULL where a coordinate is not finite."""
+    wkb, ok = ewkb_points(xyz, srid)
     width = max((len(w) for w in wkb), default=1)
     return Column(name, np.array(list(wkb), dtype=f"S{width}"), ~ok)
