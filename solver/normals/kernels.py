@@ -98,20 +98,24 @@ def image_linearization(eo: FloatArray, xyz: FloatArray, glob: FloatArray, rot: 
                         xy: FloatArray, weight: FloatArray, pd: FloatArray, pp: FloatArray,
                         ap_design: FloatArray, ap_index: IntArray, ap_offset: FloatArray,
                         ap_free: IntArray, dc_column: IntArray, point_fixed: np.ndarray,
-                        obs_group: IntArray, pat: PatternArrays, v_out: FloatArray,
+                        obs_group: IntArray, camera: IntArray, uaa: FloatArray,
+                        pat: PatternArrays, v_out: FloatArray,
                         je_out: FloatArray, jp_out: FloatArray, u: FloatArray,
                         b_cam: FloatArray, v_point: FloatArray, b_point: FloatArray,
                         z_ap: FloatArray) -> float:
     """Residuals, Jacobians and the image part of U, b_c, V, b_p and Z (summed into the
     zero-initialized outputs); returns the image part of v^T P v (as :func:`image_cost`).
     ``ap_free``: ``ap_index`` with -1 for the APs held fixed, whose rows and columns of U,
-    b_c and Z are left 0 (the hold zeroes them anyway)."""
+    b_c and Z are left 0 (the hold zeroes them anyway). ``uaa`` (cameras, n_ap, n_ap),
+    zero: U_aa of each ``camera``, summed in the observations' order and added to ``u`` at
+    the end (the same sums as adding into ``u`` directly, which is zero there)."""
     n_eo = 6 * (pat[1].shape[0] - 1)
     indptr = pat[0]
     n_ap = ap_index.shape[1]
     uee = np.zeros((6, 6))
     uae = np.zeros((n_ap, 6))
     wj = np.empty((2, 6))
+    first = np.full(uaa.shape[0], -1, np.int64)
     total = 0.0
     for k in range(photo.shape[0]):
         i, j = photo[k], point[k]
@@ -143,18 +147,22 @@ def image_linearization(eo: FloatArray, xyz: FloatArray, glob: FloatArray, rot: 
             for c in range(3):
                 v_point[j, a, c] += p0 * jp[0, a] * jp[0, c] + p1 * jp[1, a] * jp[1, c]
         if n_ap:
+            if first[camera[k]] < 0:
+                first[camera[k]] = k
             _ap_normals(k, ap_design, ap_free, p0, p1, vx, vy, je, jp, obs_group[k], n_eo,
-                        indptr, u, b_cam, uae, z_ap)
+                        b_cam, uae, z_ap, uaa[camera[k]])
         if k + 1 == photo.shape[0] or photo[k + 1] != i:
             _flush_photo(pat, i, ap_index[k], uee, uae, u)
+    for cam in range(uaa.shape[0]):
+        if first[cam] >= 0:
+            _flush_camera(ap_free[first[cam]], n_eo, indptr, uaa[cam], u)
     return total
 
 
 @njit(cache=True, inline="always")
 def _ap_normals(k: int, ap_design: FloatArray, ap_index: IntArray, p0: float, p1: float,
                 vx: float, vy: float, je: FloatArray, jp: FloatArray, group: int, n_eo: int,
-                indptr: IntArray, u: FloatArray, b_cam: FloatArray, uae: FloatArray,
-                z_ap: FloatArray) -> None:
+                b_cam: FloatArray, uae: FloatArray, z_ap: FloatArray, uaa: FloatArray) -> None:
     n_ap = ap_index.shape[1]
     for q in range(n_ap):
         g = ap_index[k, q]
@@ -166,11 +174,23 @@ def _ap_normals(k: int, ap_design: FloatArray, ap_index: IntArray, p0: float, p1
             uae[q, c] += wx * je[0, c] + wy * je[1, c]
         for m in range(3):
             z_ap[group, q, m] += wx * jp[0, m] + wy * jp[1, m]
+        # every s, held ones too: a loop without branches; the flush leaves held ones out
         for s in range(q + 1):
-            h = ap_index[k, s]
+            uaa[q, s] += wx * ap_design[k, 0, s] + wy * ap_design[k, 1, s]
+
+
+@njit(cache=True)
+def _flush_camera(ap_row: IntArray, n_eo: int, indptr: IntArray, uaa: FloatArray,
+                  u: FloatArray) -> None:
+    """U_aa of one camera into ``u``: global column h, row g >= h of the dense global block."""
+    for q in range(uaa.shape[0]):
+        g = ap_row[q]
+        if g < 0:
+            continue
+        for s in range(q + 1):
+            h = ap_row[s]
             if h >= 0:
-                # U_aa: global column h, row g >= h of the dense global block.
-                u[indptr[n_eo + h] + g - h] += wx * ap_design[k, 0, s] + wy * ap_design[k, 1, s]
+                u[indptr[n_eo + h] + g - h] += uaa[q, s]
 
 
 @njit(cache=True)

@@ -177,11 +177,13 @@ def _linearize(bld: ReducedSystemBuilder, s: State) -> Linearization:
     v_pt = work.take("v_point", (lay.n_points, 3, 3), zero=True)
     b_pt = work.take("b_point", (lay.n_points, 3), zero=True)
     z_ap = work.take("z_ap", (len(bld.structure.group_point), bld.n_ap, 3), zero=True)
+    n_cameras = int(img.camera.max()) + 1 if k and bld.n_ap else 0
+    uaa = work.take("u_aa", (n_cameras, bld.n_ap, bld.n_ap), zero=True)
     rot, drot = _rotations(s)
     cost = image_linearization(s.eo, s.xyz, s.globals_, rot, drot, img.photo, img.point, img.xy,
                         img.weight, img.principal_distance, img.principal_point,
                         img.ap_design, img.ap_index, img.ap_offset, bld.ap_free, img.dc_column,
-                        lay.point_fixed, bld.structure.obs_group,
+                        lay.point_fixed, bld.structure.obs_group, img.camera, uaa,
                         pat.arrays, v_img, j_eo, j_pt, u, b_cam, v_pt, b_pt, z_ap)
     v_g, j_g = gnss_jacobian(s, o.gnss)
     add_normals(pat.arrays, o.gnss.columns, j_g, o.gnss.weight, v_g, u, b_cam)
