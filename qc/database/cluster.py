@@ -142,6 +142,16 @@ def _recorded_fallback(home: Path, run_as: str) -> Path | None:
     return parent / "pgdata"
 
 
+def _current(cluster: Cluster) -> Cluster:
+    """``cluster`` with the data directory its home records now: a cluster located before its
+    first start does not know the ``/var/tmp`` directory that the start made."""
+    if cluster.run_as and not cluster.fallback and not cluster.data_dir.exists():
+        recorded = _recorded_fallback(cluster.home, cluster.run_as)
+        if recorded is not None:
+            return replace(cluster, data_dir=recorded)
+    return cluster
+
+
 def _read_own_file(path: Path) -> str | None:
     """The text of a regular file of this account's (None when absent); never a link."""
     try:
@@ -269,6 +279,7 @@ def _configure(cluster: Cluster) -> None:
 
 def is_running(cluster: Cluster) -> bool:
     """True when the cluster's postmaster runs."""
+    cluster = _current(cluster)
     if not (cluster.data_dir / "PG_VERSION").exists():
         return False
     status = _run(cluster, ["pg_ctl", "status", "-D", str(cluster.data_dir)], check=False)
@@ -286,7 +297,7 @@ def running_port(cluster: Cluster) -> int | None:
 
 def start(cluster: Cluster | None = None) -> str:
     """Start (or reuse) the private cluster; returns its SQLAlchemy URL."""
-    cluster = cluster or locate()
+    cluster = _current(cluster or locate())
     if not (cluster.data_dir / "PG_VERSION").exists():
         cluster = _initdb(cluster)
     else:
@@ -305,7 +316,7 @@ def start(cluster: Cluster | None = None) -> str:
 def stop(cluster: Cluster | None = None, mode: str = "fast") -> bool:
     """Stop the private cluster (``mode``: pg_ctl's smart, fast or immediate); False when it
     was not running."""
-    cluster = cluster or locate()
+    cluster = _current(cluster or locate())
     if not is_running(cluster):
         return False
     _run(cluster, ["pg_ctl", "stop", "-w", "-m", mode, "-D", str(cluster.data_dir)])

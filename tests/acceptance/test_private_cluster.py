@@ -149,3 +149,23 @@ def test_only_this_account_and_the_clusters_are_mapped(private: cluster.Cluster)
         roles = c.execute("SELECT DISTINCT pg_username FROM pg_ident_file_mappings").fetchall()
     assert sorted(mapped) == [("postgres",), ("root",)]
     assert {r for (r,) in roles} == set(cluster.ROLES)
+
+
+@needs_root
+def test_a_cluster_located_before_its_first_start_is_stopped_and_restarted(
+        tmp_path: Path) -> None:
+    """Home out of postgres's reach (a 0700 parent): the data goes to /var/tmp, and the object
+    located before the first start still stops and restarts that cluster, not a new one."""
+    closed = tmp_path / "closed"
+    closed.mkdir(mode=0o700)
+    c = cluster.locate(closed / ".atqc", fast=True)
+    try:
+        url = cluster.start(c)
+        where = cluster.locate(c.home).data_dir
+        assert where.parent.parent == Path("/var/tmp") and not c.fallback
+        assert cluster.is_running(c) and cluster.stop(c, mode="immediate")
+        assert not cluster.is_running(cluster.locate(c.home))
+        assert cluster.start(c) == url and cluster.locate(c.home).data_dir == where
+    finally:
+        cluster.stop(c)
+        shutil.rmtree(cluster.locate(c.home).data_dir.parent, ignore_errors=True)

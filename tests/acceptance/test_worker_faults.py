@@ -72,7 +72,9 @@ def crashable() -> Iterator[tuple[cluster.Cluster, str]]:
         yield c, url
     finally:
         cluster.stop(c, mode="immediate")
+        data = cluster.locate(c.home).data_dir
         shutil.rmtree(c.home, ignore_errors=True)
+        shutil.rmtree(data.parent, ignore_errors=True)  # under /var/tmp when it fell back
 
 
 def test_results_survive_a_database_crash(crashable: tuple[cluster.Cluster, str],
