@@ -75,6 +75,11 @@ class ReducedSystemBuilder:
         self.ap_free = np.where((ap >= 0) & ~held, ap, -1)
         """The image rows' AP indices (``ap_index``) with -1 for the APs held fixed."""
         self.camera_ap = _camera_ap(layout)
+        self.camera_ap_free = np.where(
+            (self.camera_ap >= 0)
+            & ~layout.camera_fixed[6 * layout.n_photos + np.maximum(self.camera_ap, 0)],
+            self.camera_ap, -1)
+        """``camera_ap`` with -1 for the APs held fixed."""
         pairs, global_photo = camera_couplings(self.structure, obs, layout, self.camera_ap)
         self.pattern = CameraPattern(layout.n_photos, layout.n_global, pairs, global_photo)
         fixed = layout.camera_fixed

@@ -44,8 +44,9 @@ def reduce(bld: ReducedSystemBuilder, lin: Linearization, damping: float,
     s_extra = bld.work.take("s_extra", (n_extra, len(s_data)), zero=True)
     rhs_extra = bld.work.take("rhs_extra", (n_extra, len(rhs)), zero=True)
     eliminate_points(pat.arrays, st.by_point, st.point_ptr, st.group_ptr, st.group_camera,
-                     bld.camera_ap, img.photo, lin.j_eo, lin.j_point, lin.weight,
-                     lin.v_point, lin.b_point, lin.z_ap, float(damping), s_data, rhs, y,
+                     bld.camera_ap, bld.camera_ap_free, img.photo, lin.j_eo, lin.j_point,
+                     lin.weight, lin.v_point, lin.b_point, lin.z_ap, float(damping), s_data,
+                     rhs, y,
                      st.max_rays, bounds, s_extra, rhs_extra)
     pat.hold(s_data, bld.held, bld.fixed_diagonal)
     rhs[bld.layout.camera_fixed] = 0.0
@@ -73,6 +74,6 @@ def back_substitute(bld: ReducedSystemBuilder, lin: Linearization, red: Reductio
     dp = np.empty((lay.n_points, 3))
     acc = bld.work.take("point_sum", (lay.n_points, 3))
     back_substitute_points(img.photo, img.point, lin.j_eo, lin.j_point, lin.weight,
-                           st.group_point, st.group_camera, bld.camera_ap, lin.z_ap,
+                           st.group_point, st.group_camera, bld.camera_ap_free, lin.z_ap,
                            6 * lay.n_photos, lin.b_point, red.y_point, dc, acc, dp)
     return dp

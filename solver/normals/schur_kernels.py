@@ -46,14 +46,15 @@ def _w_block(je: FloatArray, jp: FloatArray, p0: float, p1: float, w: FloatArray
 @njit(cache=True, parallel=True)
 def eliminate_points(pat: PatternArrays, by_point: IntArray, point_ptr: IntArray,
                      group_ptr: IntArray, group_camera: IntArray, camera_ap: IntArray,
-                     photo: IntArray, j_eo: FloatArray, j_pt: FloatArray,
-                     weight: FloatArray, v_point: FloatArray, b_point: FloatArray,
-                     z_ap: FloatArray, damping: float, s: FloatArray, rhs: FloatArray,
-                     y_out: FloatArray, max_rays: int, bounds: IntArray, s_extra: FloatArray,
-                     rhs_extra: FloatArray) -> None:
+                     camera_free: IntArray, photo: IntArray, j_eo: FloatArray,
+                     j_pt: FloatArray, weight: FloatArray, v_point: FloatArray,
+                     b_point: FloatArray, z_ap: FloatArray, damping: float, s: FloatArray,
+                     rhs: FloatArray, y_out: FloatArray, max_rays: int, bounds: IntArray,
+                     s_extra: FloatArray, rhs_extra: FloatArray) -> None:
     """Subtract W Y W^T from ``s`` (holding U) and W Y b_p from ``rhs`` (holding b_c);
     ``y_out`` receives Y per point. ``camera_ap`` (n_cameras, n_ap): global indices of
-    each camera's additional parameters (-1 padding).
+    each camera's additional parameters (-1 padding); ``camera_free`` the same with -1 for
+    the APs held fixed, whose entries are left alone (the hold sets them).
 
     The points are split into ``len(bounds) - 1`` ranges eliminated in parallel: the first
     sums into ``s`` and ``rhs``, range c > 0 into the zeroed ``s_extra[c - 1]`` and
@@ -61,11 +62,12 @@ def eliminate_points(pat: PatternArrays, by_point: IntArray, point_ptr: IntArray
     for c in prange(bounds.shape[0] - 1):
         if c == 0:
             _eliminate_range(pat, by_point, point_ptr, group_ptr, group_camera, camera_ap,
-                             photo, j_eo, j_pt, weight, v_point, b_point, z_ap, damping, s,
-                             rhs, y_out, max_rays, bounds[0], bounds[1])
+                             camera_free, photo, j_eo, j_pt, weight, v_point, b_point, z_ap,
+                             damping, s, rhs, y_out, max_rays, bounds[0], bounds[1])
         else:
             _eliminate_range(pat, by_point, point_ptr, group_ptr, group_camera, camera_ap,
-                             photo, j_eo, j_pt, weight, v_point, b_point, z_ap, damping,
+                             camera_free, photo, j_eo, j_pt, weight, v_point, b_point, z_ap,
+                             damping,
                              s_extra[c - 1], rhs_extra[c - 1], y_out, max_rays, bounds[c],
                              bounds[c + 1])
     for c in range(s_extra.shape[0]):
@@ -76,10 +78,11 @@ def eliminate_points(pat: PatternArrays, by_point: IntArray, point_ptr: IntArray
 @njit(cache=True)
 def _eliminate_range(pat: PatternArrays, by_point: IntArray, point_ptr: IntArray,
                      group_ptr: IntArray, group_camera: IntArray, camera_ap: IntArray,
-                     photo: IntArray, j_eo: FloatArray, j_pt: FloatArray,
-                     weight: FloatArray, v_point: FloatArray, b_point: FloatArray,
-                     z_ap: FloatArray, damping: float, s: FloatArray, rhs: FloatArray,
-                     y_out: FloatArray, max_rays: int, j0: int, j1: int) -> None:
+                     camera_free: IntArray, photo: IntArray, j_eo: FloatArray,
+                     j_pt: FloatArray, weight: FloatArray, v_point: FloatArray,
+                     b_point: FloatArray, z_ap: FloatArray, damping: float, s: FloatArray,
+                     rhs: FloatArray, y_out: FloatArray, max_rays: int, j0: int,
+                     j1: int) -> None:
     n_eo = 6 * (pat[1].shape[0] - 1)
     n_ap = camera_ap.shape[1]
     w = np.empty((max_rays, 6, 3))
@@ -103,7 +106,8 @@ def _eliminate_range(pat: PatternArrays, by_point: IntArray, point_ptr: IntArray
         _photo_pairs(pat, by_point, lo, hi, photo, w, t, s)
         if n_ap:
             _ap_blocks(pat, n_eo, by_point, lo, hi, group_ptr[j], group_ptr[j + 1],
-                       group_camera, camera_ap, photo, z_ap, y, yb, w, zy, s, rhs)
+                       group_camera, camera_ap, camera_free, photo, z_ap, y, yb, w, zy, s,
+                       rhs)
 
 
 @njit(cache=True, inline="always")
@@ -134,24 +138,28 @@ def _photo_pairs(pat: PatternArrays, by_point: IntArray, lo: int, hi: int, photo
 @njit(cache=True, inline="always")
 def _ap_blocks(pat: PatternArrays, n_eo: int, by_point: IntArray, lo: int, hi: int,
                g_lo: int, g_hi: int, group_camera: IntArray, camera_ap: IntArray,
-               photo: IntArray, z_ap: FloatArray, y: FloatArray, yb: FloatArray,
-               w: FloatArray, zy: FloatArray, s: FloatArray, rhs: FloatArray) -> None:
+               camera_free: IntArray, photo: IntArray, z_ap: FloatArray, y: FloatArray,
+               yb: FloatArray, w: FloatArray, zy: FloatArray, s: FloatArray,
+               rhs: FloatArray) -> None:
     indptr = pat[0]
     n_ap = camera_ap.shape[1]
     for gq in range(g_hi - g_lo):
         g = g_lo + gq
         z = z_ap[g]
-        ap = camera_ap[group_camera[g]]
+        ap = camera_free[group_camera[g]]
+        n_free = 0
         for q in range(n_ap):
+            if ap[q] < 0:
+                continue
+            n_free += 1
             for m in range(3):
                 zy[gq, q, m] = z[q, 0] * y[0, m] + z[q, 1] * y[1, m] + z[q, 2] * y[2, m]
-            if ap[q] >= 0:
-                rhs[n_eo + ap[q]] -= z[q, 0] * yb[0] + z[q, 1] * yb[1] + z[q, 2] * yb[2]
-        if ap[0] < 0:
+            rhs[n_eo + ap[q]] -= z[q, 0] * yb[0] + z[q, 1] * yb[1] + z[q, 2] * yb[2]
+        if n_free == 0:
             continue
         for qb in range(hi - lo):
             pb = photo[by_point[lo + qb]]
-            off = global_offset(pat, ap[0], pb)
+            off = global_offset(pat, camera_ap[group_camera[g], 0], pb)
             if off < 0:
                 raise ValueError("an additional parameter coupling is missing from the pattern")
             for c in range(6):
@@ -162,7 +170,7 @@ def _ap_blocks(pat: PatternArrays, n_eo: int, by_point: IntArray, lo: int, hi: i
                                         + zy[gq, q, 2] * w[qb, c, 2])
         for hq in range(gq + 1):
             h = g_lo + hq
-            ah = camera_ap[group_camera[h]]
+            ah = camera_free[group_camera[h]]
             zh = z_ap[h]
             for c in range(n_ap):
                 if ah[c] < 0:
@@ -180,7 +188,8 @@ def back_substitute_points(photo: IntArray, point: IntArray, j_eo: FloatArray,
                            group_camera: IntArray, camera_ap: IntArray, z_ap: FloatArray,
                            n_eo: int, b_point: FloatArray, y_point: FloatArray,
                            dc: FloatArray, acc: FloatArray, dp: FloatArray) -> None:
-    """dp = Y (b_p - W^T dc) per point (``acc``: work array like ``b_point``)."""
+    """dp = Y (b_p - W^T dc) per point (``acc``: work array like ``b_point``;
+    ``camera_ap`` may leave out the held APs, whose dc is 0)."""
     acc[:] = b_point
     for k in range(photo.shape[0]):
         i, j = photo[k], point[k]

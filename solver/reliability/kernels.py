@@ -178,13 +178,18 @@ def _point(
         loc[support[a]] = a
     v = np.zeros((3, 3))
     w = np.zeros((ns, 3))
-    for i in rows:
+    for i in rows:  # loops, not array expressions: no temporary arrays per row
         ap = jac_point[i]
-        v += weight[i] * np.outer(ap, ap)
+        for d in range(3):
+            for e in range(3):
+                v[d, e] += weight[i] * (ap[d] * ap[e])
         for t in range(width):
             c = cols[i, t]
             if c >= 0 and jac[i, t] != 0.0:
-                w[loc[c]] += weight[i] * jac[i, t] * ap
+                x = weight[i] * jac[i, t]
+                la = loc[c]
+                for m in range(3):
+                    w[la, m] += x * ap[m]
     for d in range(3):
         if v[d, d] == 0.0:
             v[d, d] = 1.0  # a fixed component: no unknown, no covariance
