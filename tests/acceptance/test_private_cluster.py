@@ -50,7 +50,9 @@ def private(tmp_path_factory: pytest.TempPathFactory) -> Iterator[cluster.Cluste
         yield c
     finally:
         cluster.stop(c)
+        data = cluster.locate(home).data_dir
         shutil.rmtree(home, ignore_errors=True)
+        shutil.rmtree(data.parent, ignore_errors=True)  # under /var/tmp when it fell back
 
 
 def as_postgres(*cmd: str) -> subprocess.CompletedProcess[str]:
