@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from solver.normals.selinv import lookup_entry, single_threaded_blas
+from solver.reliability.kernels import touched_columns
 from solver.reliability.redundancy import (
     BoolArray,
     Cofactors,
@@ -153,8 +154,10 @@ def _photo_points(obs: LinearizedObservations) -> tuple[IntArray, IntArray]:
 
 
 def global_columns(obs: LinearizedObservations, cof: Cofactors) -> tuple[IntArray, FloatArray]:
-    """(gpos, Q_cc[:, global]): gpos[c] the position of global column c, else -1."""
-    glob = np.flatnonzero(obs.camera_photo < 0)
+    """(gpos, Q_cc[:, global]): gpos[c] the position of global column c, else -1; held
+    global columns (no active row touches them) are left out."""
+    estimated = touched_columns(obs.cols, obs.jac, obs.active, obs.n_camera)
+    glob = np.flatnonzero((obs.camera_photo < 0) & estimated)
     gpos = np.full(obs.n_camera, -1, np.int64)
     gpos[glob] = np.arange(glob.size)
     if glob.size == 0:

@@ -476,10 +476,17 @@ def _global_tests(res: AdjustmentResult, cof: Any, sigma0: float,
     if not res.global_names:
         return None
     columns = np.arange(n_eo, n_eo + len(res.global_names))
-    tests = parameter_tests(cof, columns, res.state.globals_, sigma0)
+    values = res.state.globals_
     if free.all():
-        return tests
-    high = tuple((i, j) for i, j in tests.high if free[i] and free[j])
-    return replace(tests, sigma=np.where(free, tests.sigma, np.nan),
-                   t=np.where(free, tests.t, np.nan), significant=tests.significant & free,
-                   high=high)
+        return parameter_tests(cof, columns, values, sigma0)
+    k = np.flatnonzero(free)  # only these: a held column would cost a solve for nothing
+    sub = parameter_tests(cof, columns[k], values[k], sigma0)
+    sigma, t = np.full(len(columns), np.nan), np.full(len(columns), np.nan)
+    sigma[k], t[k] = sub.sigma, sub.t
+    significant = np.zeros(len(columns), dtype=bool)
+    significant[k] = sub.significant
+    rho = np.full((len(columns), len(columns)), np.nan)
+    rho[np.ix_(k, k)] = sub.correlation
+    high = tuple((int(k[i]), int(k[j])) for i, j in sub.high)
+    return ParameterTest(columns, np.asarray(values, dtype=np.float64), sigma, t,
+                         significant, rho, high)

@@ -95,11 +95,12 @@ class ParameterSelection:
         (camera-side columns: ``n_eo`` EO columns, then the globals)."""
         self.tested |= test_significance
         cols = np.flatnonzero(free)
-        if not cols.size:
-            return ()
-        t, rho, rho_eo = parameter_statistics(cof, n_eo, cols, values[cols], sigma0)
         chosen = [names[int(c)] for c in cols]
-        selectable = np.array([n.startswith(SELECTABLE) for n in chosen])
+        selectable = np.array([n.startswith(SELECTABLE) for n in chosen], dtype=bool)
+        if not selectable.any():  # nothing left to remove: no statistics (solves) needed
+            return ()
+        t, rho, rho_eo = parameter_statistics(cof, n_eo, cols, values[cols], sigma0,
+                                              needed=selectable)
         drop = self._correlated(chosen, selectable, rho, t, rho_eo, rnd)
         if not drop and test_significance:
             for i in np.flatnonzero(selectable & ~(np.abs(t) >= self.settings.critical_t)):
@@ -159,18 +160,29 @@ def _weaker(i: int, j: int, selectable: np.ndarray, t: FloatArray) -> int:
 
 
 def parameter_statistics(cof: Cofactors, n_eo: int, cols: np.ndarray, values: FloatArray,
-                         sigma0: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+                         sigma0: float, needed: np.ndarray | None = None,
+                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """For the global parameters ``cols`` (0-based among the globals) with ``values``: t
     = x_j / (s0 sqrt(q_jj)), their correlations rho (k, k) and |rho| with every EO element
-    (n_eo, k; 0 for a held EO element)."""
-    q = cof.camera_columns(n_eo + cols)
-    q_gg = q[n_eo + cols]
-    d = np.sqrt(np.maximum(np.diag(q_gg), 0.0))
+    (n_eo, k; 0 for a held EO element).
+
+    ``needed`` (k,): the parameters whose whole columns of Q_cc are taken (default all).
+    The others get t and their correlations with the needed ones only (rho between two of
+    them and their rho_eo are 0), which saves a solve with the factor for every one of them
+    that the selected inverse does not hold whole (e.g. a GNSS profile's shift)."""
+    need = np.ones(len(cols), dtype=bool) if needed is None else np.asarray(needed, bool)
+    q = cof.camera_columns(n_eo + cols[need])
+    q_g = q[n_eo + cols]  # Q[cols, needed]
+    d = np.sqrt(np.maximum(cof.camera_diagonal[n_eo + cols], 0.0))
+    d[need] = np.sqrt(np.maximum(q_g[need], 0.0).diagonal())
     eo_d = np.sqrt(np.maximum(cof.camera_diagonal[:n_eo], 0.0))
+    rho = np.zeros((len(cols), len(cols)))
+    rho_eo = np.zeros((n_eo, len(cols)))
     with np.errstate(divide="ignore", invalid="ignore"):
         t = values / (sigma0 * d)
-        rho = q_gg / np.outer(d, d)
-        rho_eo = np.abs(q[:n_eo] / np.outer(eo_d, d))
+        rho[:, need] = q_g / np.outer(d, d[need])
+        rho_eo[:, need] = np.abs(q[:n_eo] / np.outer(eo_d, d[need]))
+    rho[np.ix_(need, ~need)] = rho[np.ix_(~need, need)].T
     rho_eo = np.nan_to_num(rho_eo, nan=0.0, posinf=0.0)
     rho_eo[eo_d == 0] = 0.0
     return t, rho, rho_eo

@@ -122,6 +122,15 @@ def test_t_values_and_correlations_equal_the_dense_reference() -> None:
     centres = np.array([6 * i + k for i in range(block.n_photos) for k in range(3)])
     expected = np.abs(q[np.ix_(centres, at)] / np.outer(d[centres], d[at]))
     np.testing.assert_allclose(rho_eo[centres], expected, atol=1e-7)
+    # only the whole columns of some: the same t, and the correlations that involve them
+    some = np.arange(len(cols)) % 3 == 0
+    t2, rho2, eo2 = parameter_statistics(cof, n_eo, cols, res.global_values,
+                                         rel.precision.sigma0, needed=some)
+    pair = some[:, None] | some[None, :]
+    np.testing.assert_allclose(t2, t, rtol=1e-9)
+    np.testing.assert_allclose(rho2[pair], rho[pair], atol=1e-10)
+    assert not rho2[~pair].any() and not eo2[:, ~some].any()
+    np.testing.assert_allclose(eo2[:, some], rho_eo[:, some], atol=1e-10)
 
 
 def test_drift_only_on_profiles_long_enough() -> None:
