@@ -176,14 +176,14 @@ class Readjustment:
     def hold(self, names: tuple[str, ...]) -> None:
         """Hold further global parameters at their start values in the adjustments that
         follow. The rows, the points left out and the pattern of the reduced camera system
-        stay, so the symbolic factorization is kept; the parameters left were determined
-        before (a subset of determined parameters is), so they are not checked again."""
+        stay; the symbolic factorization is made again without the held couplings (a few
+        hundredths of a second; the factorizations that follow have less fill). The
+        parameters left were determined before (a subset of determined parameters is), so
+        they are not checked again."""
         wg = self.config.weak_geometry
         self.config = replace(self.config, weak_geometry=replace(
             wg, fixed_parameters=(*wg.fixed_parameters, *names)))
-        factor = self._factor
         self._setup(self.excluded, check_parameters=False)
-        self._factor = factor
 
     @property
     def n_rows(self) -> int:
@@ -238,7 +238,7 @@ class Readjustment:
         t = clock.add("jacobian", t)
         if self._factor is None:
             self._factor = CameraSystemFactor(
-                builder.pattern.matrix(lin.u_data),
+                builder.matrix(lin.u_data),
                 lambda c: parameter_name(prep.layout, self.block.photo_ids, c))
             clock.add("setup", t)
         tol = self.config.tolerance if tolerance is None else tolerance
@@ -308,7 +308,7 @@ class Readjustment:
                                     red, factor)
             final_lin = builder.linearize(final)
             red = reduce(builder, final_lin, 0.0)
-            factor.factorize(builder.pattern.matrix(red.s_data))
+            factor.factorize(builder.matrix(red.s_data))
             return NormalSystem(prep.layout, prep.obs, builder, final_lin, red, factor)
 
         return build_result(block, prep, builder, state, normal, history, converged,
@@ -367,7 +367,7 @@ def _iterate(builder: ReducedSystemBuilder, factor: CameraSystemFactor, lin: Lin
         red = reduce(builder, lin, damping)
         t = clock.add("schur", t)
         try:
-            factor.factorize(builder.pattern.matrix(red.s_data),
+            factor.factorize(builder.matrix(red.s_data),
                              check_pivots=first and trial == 1)
         except UndeterminableParameterError as exc:
             raise _diagnosed(exc, builder, lin, photo_ids) from None

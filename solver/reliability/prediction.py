@@ -38,7 +38,7 @@ def design_system(block: Block, config: AdjustmentConfig | None = None) -> Norma
     builder = ReducedSystemBuilder(prep.layout, prep.obs)
     lin = builder.linearize(prep.state)
     red = reduce(builder, lin, 0.0)
-    s = builder.pattern.matrix(red.s_data)
+    s = builder.matrix(red.s_data)
     factor = CameraSystemFactor(s, lambda c: prep.layout.camera_side_name(c, block.photo_ids))
     factor.factorize(s, check_pivots=True)
     return NormalSystem(prep.layout, prep.obs, builder, lin, red, factor)

@@ -3,6 +3,8 @@ per-observation Jacobians it stores."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from solver.adjustment.adjust import adjust
@@ -78,3 +80,19 @@ def test_reduced_system_and_factor_match_the_dense_normal_matrix() -> None:
     assert np.max(np.abs(b) * np.sqrt(1 / np.diag(nmat))) < 1e-3
     np.testing.assert_allclose(normal.linearization.v_image,
                                r.residuals.image[normal.observations.image.index], atol=1e-12)
+
+
+def test_held_parameters_leave_their_couplings_out_of_the_factored_matrix() -> None:
+    block = simulate(BlockDesign(strips=2, photos_per_strip=5, seed=4,
+                                 tie_points_per_photo=15)).block
+    free = AdjustmentConfig(self_calibration=SelfCalibrationConfig("ebner12"))
+    held = replace(free, weak_geometry=replace(
+        free.weak_geometry, fixed_parameters=tuple(f"ap[{block.cameras[0].name}].b{k}"
+                                                   for k in range(1, 13))))
+    normal = adjust(block, held).normal
+    bld, data = normal.builder, normal.reduction.s_data
+    factored = bld.matrix(data)
+    assert factored.nnz < bld.pattern.nnz == len(data)
+    np.testing.assert_array_equal(factored.toarray(), bld.pattern.matrix(data).toarray())
+    full = adjust(block, free).normal
+    assert normal.factor.factor.L().nnz < full.factor.factor.L().nnz
