@@ -111,8 +111,9 @@ def writes_waiting(url: str) -> int:
 
 
 def test_sigterm_stops_every_worker_of_a_pool(db_url: str, tmp_path: Path) -> None:
-    # large enough that a heartbeat publishes an iteration while both runs adjust
-    simulated(tmp_path, db_url, "pool", "--strips", "8", "--photos-per-strip", "40",
+    # large enough that a heartbeat publishes an iteration while both runs adjust: with one
+    # rejection per round, each run adjusts for about 15 s on an idle machine
+    simulated(tmp_path, db_url, "pool", "--strips", "12", "--photos-per-strip", "60",
               "--seed", "5")
     runs = [queued_slowly(db_url, "pool", tmp_path) for _ in range(2)]
     proc, log = start_worker(db_url, "--concurrency", "2", "--lease", "30")
