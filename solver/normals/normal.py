@@ -71,15 +71,10 @@ class ReducedSystemBuilder:
         self.structure = schur_structure(obs.image, layout.n_points)
         self.colmap = np.where(layout.camera_fixed, -1, np.arange(layout.n_camera_side))
         self.n_ap = obs.image.ap_index.shape[1]
-        ap = obs.image.ap_index
-        held = layout.camera_fixed[6 * layout.n_photos + np.maximum(ap, 0)]
-        self.ap_free = np.where((ap >= 0) & ~held, ap, -1)
+        self.ap_free = _free(layout, obs.image.ap_index)
         """The image rows' AP indices (``ap_index``) with -1 for the APs held fixed."""
         self.camera_ap = _camera_ap(layout)
-        self.camera_ap_free = np.where(
-            (self.camera_ap >= 0)
-            & ~layout.camera_fixed[6 * layout.n_photos + np.maximum(self.camera_ap, 0)],
-            self.camera_ap, -1)
+        self.camera_ap_free = _free(layout, self.camera_ap)
         """``camera_ap`` with -1 for the APs held fixed."""
         pairs, global_photo = camera_couplings(self.structure, obs, layout, self.camera_ap)
         self.pattern = CameraPattern(layout.n_photos, layout.n_global, pairs, global_photo)
@@ -139,6 +134,12 @@ class ReducedSystemBuilder:
     def linearize(self, s: State) -> Linearization:
         """Jacobians, U, V, Z and right-hand sides at state ``s``."""
         return _linearize(self, s)
+
+
+def _free(layout: ParameterLayout, ap: IntArray) -> IntArray:
+    """Global AP indices ``ap`` (-1 padding) with -1 also for the APs held fixed."""
+    held = layout.camera_fixed[6 * layout.n_photos + np.maximum(ap, 0)]
+    return np.where((ap >= 0) & ~held, ap, -1)
 
 
 def _camera_ap(layout: ParameterLayout) -> IntArray:
