@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-from sksparse.cholmod import cholesky
 
+from solver.normals.factor import cholesky
 from solver.normals.selinv import selected_inversion
 
 

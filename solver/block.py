@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 PointKind = Literal["tie", "control", "check"]
 ProfileModel = Literal["none", "shift", "shift+drift"]

@@ -45,6 +45,7 @@ import copy
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -237,9 +238,10 @@ class Readjustment:
         lin = builder.linearize(state)
         t = clock.add("jacobian", t)
         if self._factor is None:
+            # a partial, not a closure over self: the factor must not hold its adjustment
             self._factor = CameraSystemFactor(
                 builder.matrix(lin.u_data),
-                lambda c: parameter_name(prep.layout, self.block.photo_ids, c))
+                partial(parameter_name, prep.layout, self.block.photo_ids))
             clock.add("setup", t)
         tol = self.config.tolerance if tolerance is None else tolerance
         return self._iterations(prep, builder, self._factor, lin, state, tol, clock,

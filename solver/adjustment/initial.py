@@ -30,12 +30,12 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from sksparse.cholmod import cholesky
 
 from solver.adjustment.resection import BoolArray, camera_arrays, resect, sum_by
 from solver.block import Block, FloatArray, IntArray
 from solver.errors import DatumDefectError, WeakPhotoError
 from solver.geometry import rotation_matrix
+from solver.normals.factor import cholesky
 
 MIN_RESECTION_POINTS = 4
 MIN_INTERSECTION_ANGLE = np.deg2rad(1.0)

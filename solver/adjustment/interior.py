@@ -30,7 +30,7 @@ from solver.adjustment.forward_interior import (
     forward_interior_camera,
 )
 from solver.adjustment.selfcal import MICROMETRE, APModel
-from solver.block import Camera, FloatArray, IntArray
+from solver.block import BoolArray, Camera, FloatArray, IntArray
 from solver.errors import BlockError
 
 if TYPE_CHECKING:
@@ -130,7 +130,7 @@ def at_state(t: ImageTerms, globals_: FloatArray) -> ImageTerms:
                    ap_offset=offset)
 
 
-def _is_dc(names: tuple[str, ...]) -> FloatArray:
+def _is_dc(names: tuple[str, ...]) -> BoolArray:
     return np.array([n == "dc" for n in names], dtype=bool)
 
 

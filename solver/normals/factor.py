@@ -4,11 +4,17 @@ The symbolic analysis (fill-reducing ordering, supernodal structure) is computed
 for the fixed pattern and reused by every numeric factorization of the adjustment.
 CHOLMOD errors and vanishing pivots become :class:`solver.errors.SolverError`
 subclasses naming the parameter.
+
+Every CHOLMOD factor of the solver comes from :func:`cholesky` or :func:`analyze` here,
+never from ``sksparse`` directly: scikit-sparse 0.4's ``Factor`` must be kept out of the
+cycle collector (see :func:`_kept_out_of_the_cycle_collector`).
 """
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,6 +25,36 @@ from solver.errors import NotConvergedError, UndeterminableParameterError
 
 PIVOT_RATIO = 1e-12
 """A pivot d_i of L D L^T below PIVOT_RATIO * S_ii marks parameter i as not determinable."""
+
+_gc_untrack = ctypes.pythonapi.PyObject_GC_UnTrack
+_gc_untrack.argtypes = [ctypes.py_object]
+_gc_untrack.restype = None
+
+
+def cholesky(a: sp.csc_matrix, **options: Any) -> cholmod.Factor:
+    """``sksparse.cholmod.cholesky(a, **options)``, safe to collect from cyclic garbage."""
+    return _kept_out_of_the_cycle_collector(cholmod.cholesky(a, **options))
+
+
+def analyze(a: sp.csc_matrix, **options: Any) -> cholmod.Factor:
+    """``sksparse.cholmod.analyze(a, **options)``, safe to collect from cyclic garbage."""
+    return _kept_out_of_the_cycle_collector(cholmod.analyze(a, **options))
+
+
+def _kept_out_of_the_cycle_collector(factor: cholmod.Factor) -> cholmod.Factor:
+    """``factor``, no longer tracked by Python's cycle collector.
+
+    When a Factor is part of cyclic garbage, the collector may clear it (set its
+    ``_common`` to None) before it is deallocated; its ``__dealloc__`` then passes the
+    memory of ``None`` to ``cholmod_free_factor`` as the CHOLMOD common. CHOLMOD finds
+    that common invalid, writes its status (-4) into the interpreter's static data next to
+    ``None`` and returns without freeing the factor: a leak of L and a corrupted
+    interpreter, seen as a crash at exit (Debian's Python 3.11.2 keeps a deep-frozen
+    string there). A Factor refers to nothing but its common, so it cannot be part of a
+    cycle itself; untracked, it is freed when the last object holding it is.
+    """
+    _gc_untrack(factor)
+    return factor
 
 
 class CameraSystemFactor:
@@ -31,7 +67,7 @@ class CameraSystemFactor:
         self._name_of = name_of
         # METIS: 25-30 % fewer flops than CHOLMOD's default (AMD) on block-sparse reduced
         # systems (3,400 photos 1.9 against 2.5 Gflop, 10,000 photos 9.9 against 14.2).
-        self.factor = cholmod.analyze(s, mode="supernodal", ordering_method="metis")
+        self.factor = analyze(s, mode="supernodal", ordering_method="metis")
         self.matrix = s
 
     def factorize(self, s: sp.csc_matrix, check_pivots: bool = False) -> None:
@@ -72,7 +108,7 @@ class CameraSystemFactor:
         scale = np.where(s.diagonal() > 0, s.diagonal(), 1.0)
         reg = s + sp.diags(1e-10 * scale, format="csc")
         try:
-            f = cholmod.cholesky(reg, mode="simplicial", ordering_method="default")
+            f = cholesky(reg, mode="simplicial", ordering_method="default")
             d = np.asarray(f.D())
             perm = np.asarray(f.P())
             bad = perm[~(d / scale[perm] > 1e-9)]

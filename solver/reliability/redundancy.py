@@ -26,8 +26,8 @@ import numba
 import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
-from sksparse.cholmod import cholesky
 
+from solver.normals.factor import cholesky
 from solver.normals.selinv import SelectedInverse, selected_inversion, single_threaded_blas
 from solver.reliability import kernels as kern
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
-from sksparse.cholmod import cholesky
 
 from solver.block import Block
 from solver.geometry import project, rotation_matrix
+from solver.normals.factor import cholesky
 from solver.reliability.redundancy import (
     LinearizedObservations,
     ObservationGroupSpec,

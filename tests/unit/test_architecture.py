@@ -43,3 +43,13 @@ def test_the_makefile_imports_modules_that_exist() -> None:
     assert modules
     for module, name in modules:
         assert hasattr(importlib.import_module(module), name), (module, name)
+
+
+def test_cholmod_factors_come_only_from_the_solver_s_factor_module() -> None:
+    """scikit-sparse's factors are made safe for the cycle collector in one place."""
+    allowed = {"solver/normals/factor.py"}
+    importers = {str(p.relative_to(ROOT)) for top in ("qc", "solver", "reports", "tests",
+                                                      "benchmarks")
+                 for p in sorted((ROOT / top).rglob("*.py")) if "sksparse" in imported_modules(p)}
+    assert "solver/normals/factor.py" in importers  # the scan sees the one that does
+    assert importers - allowed == set()

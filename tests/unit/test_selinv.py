@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from sksparse.cholmod import cholesky
 
+from solver.normals.factor import cholesky
 from solver.normals.selinv import SelectedInverse, selected_inverse, selected_inversion
 
 
