@@ -35,6 +35,7 @@ from qc.runs import queue
 from qc.schema import migrate
 
 if TYPE_CHECKING:  # the solver is imported by the verbs that use it: the CLI starts fast
+    from qc.formats.options import Provenance
     from qc.runs.config import RunConfig
     from solver.block import Block
     from solver.reliability.quality import QualityControlResult
@@ -148,16 +149,21 @@ def blocks() -> list[dict[str, Any]]:
         return list_blocks(conn)
 
 
-def simulate_block(design: BlockDesign, out: Path, name: str | None = None) -> SimulatedBlock:
-    """Simulate a block of ``design`` and write it (exchange format + ``truth/``) to ``out``."""
+def simulate_block(design: BlockDesign, out: Path, name: str | None = None,
+                   provenance: Provenance | None = None) -> SimulatedBlock:
+    """Simulate a block of ``design`` and write it (exchange format + ``truth/``) to ``out``,
+    with ``provenance`` (contractor, project, date flown) in its ``block.toml``."""
     from qc.exchange.convert import from_solver_block
     from qc.exchange.truth import write_truth
+    from qc.formats.options import Provenance
     from solver.simulation.simulate import simulate
 
     sim = simulate(design)
     block = dataclasses.replace(sim.block, name=name) if name else sim.block
-    write_block(from_solver_block(block, sim.photo_strip,
-                                  description=f"simulated: {describe(design)}"), out)
+    who = provenance or Provenance()
+    write_block(from_solver_block(block, sim.photo_strip, contractor=who.contractor,
+                                  description=f"simulated: {describe(design)}",
+                                  project=who.project, flown=who.flown), out)
     write_truth(sim, out)
     return sim
 

@@ -11,7 +11,13 @@ from qc.archive.store import ArchivedBlock, archive_block
 from qc.database.connection import connect
 from qc.errors import AlreadyArchivedError
 from qc.formats import UnknownFormatError, read_format
-from qc.formats.options import ImportOptions, OptionError, parse_presets, parse_sigmas
+from qc.formats.options import (
+    ImportOptions,
+    OptionError,
+    Provenance,
+    parse_presets,
+    parse_sigmas,
+)
 
 EXPORTS = ("exchange", "bingo", "colmap")
 
@@ -25,8 +31,8 @@ class Imported:
 
 def import_options(name: str | None, scale: float | None, crs: str | None,
                    sigma: list[str] | None, pixel_size: float | None = None,
-                   preset: list[str] | None = None, gnss_model: str | None = None
-                   ) -> ImportOptions:
+                   preset: list[str] | None = None, gnss_model: str | None = None,
+                   provenance: Provenance | None = None) -> ImportOptions:
     """The options of ``atqc import`` as :class:`ImportOptions` (checked)."""
     from qc.exchange.metadata import PROFILE_MODELS
 
@@ -37,7 +43,8 @@ def import_options(name: str | None, scale: float | None, crs: str | None,
                           f"got {gnss_model!r}")
     return ImportOptions(name=name, photo_scale=scale, crs=crs, sigmas=parse_sigmas(sigma or []),
                          pixel_size=pixel_size, presets=parse_presets(preset or []),
-                         gnss_model=gnss_model or "shift", gnss_model_given=gnss_model is not None)
+                         gnss_model=gnss_model or "shift", gnss_model_given=gnss_model is not None,
+                         provenance=provenance or Provenance())
 
 
 def import_delivery(path: Path, fmt: str | None, options: ImportOptions,

@@ -132,15 +132,23 @@ def import_(path: Path = typer.Argument(..., help="Block folder or .zip"),
                 "--format text)"),
             gnss_model: str | None = typer.Option(
                 None, help="none, shift or shift+drift: the GNSS profiles' model where the "
-                "delivery does not state it (default shift)")
+                "delivery does not state it (default shift)"),
+            contractor: str | None = typer.Option(None, help="Who delivered the block, where "
+                                                  "the delivery does not say"),
+            project: str | None = typer.Option(None, help="The project (contract) it was "
+                                               "delivered for, where the delivery does not say"),
+            flown: str | None = typer.Option(None, help="The date it was flown, YYYY-MM-DD, "
+                                             "where the delivery does not say")
             ) -> None:
     """Archive a delivered block (exchange format or a contractor's format), one transaction."""
     from qc.cli.format_actions import import_delivery, import_options
+    from qc.formats.options import Provenance
 
     with working(f"importing {path.name}"):
         imported = import_delivery(path, fmt,
                                    import_options(name, scale, crs, sigma, pixel_size,
-                                                  preset, gnss_model),
+                                                  preset, gnss_model,
+                                                  Provenance.parse(contractor, project, flown)),
                                    new_version=new_version, skip_archived=skip_archived)
     if imported.detected:
         err.print(f"format: {imported.format} (detected)", highlight=False)

@@ -57,16 +57,39 @@ def check_out_dir(out_dir: Path, force: bool) -> None:
                                  "into it (files of the same names are replaced)")
 
 
-def simulate_into(design: Any, out_dir: Path, name: str | None) -> Any:
+def placement(crs: str) -> dict[str, Any]:
+    """The design's placement for ``--crs``: none for ``local``; for a projected CRS its
+    EPSG code and the centre of its area of use (easting, northing)."""
+    from pyproj import CRS, Transformer
+    from pyproj.exceptions import CRSError
+
+    if crs.strip().lower() == "local":
+        return {}
+    try:
+        code = int(crs.upper().removeprefix("EPSG:"))
+        system = CRS.from_epsg(code)
+    except (ValueError, CRSError):
+        raise typer.BadParameter(f"--crs must be 'local' or an EPSG code, got {crs!r}") from None
+    area = system.area_of_use
+    if not system.is_projected or area is None:
+        raise typer.BadParameter(f"--crs: EPSG:{code} is not a projected CRS with an area of "
+                                 "use (the simulated block is placed in one)")
+    to_crs = Transformer.from_crs(4326, system, always_xy=True)
+    centre = to_crs.transform(0.5 * (area.west + area.east), 0.5 * (area.south + area.north))
+    return {"epsg": code, "epsg_centre": (float(centre[0]), float(centre[1]))}
+
+
+def simulate_into(design: Any, out_dir: Path, name: str | None,
+                  provenance: Any = None) -> Any:
     """Simulate and write the block into ``out_dir``; into a non-empty folder (``--force``)
     the files are written beside it first, then replace those of the same names."""
     import shutil
     import tempfile
 
     if not (out_dir.is_dir() and any(out_dir.iterdir())):
-        return actions.simulate_block(design, out_dir, name)
+        return actions.simulate_block(design, out_dir, name, provenance)
     with tempfile.TemporaryDirectory(prefix=".atqc-sim-", dir=out_dir.parent) as tmp:
-        sim = actions.simulate_block(design, Path(tmp) / "block", name)
+        sim = actions.simulate_block(design, Path(tmp) / "block", name, provenance)
         for entry in sorted((Path(tmp) / "block").iterdir()):
             target = out_dir / entry.name
             if target.is_dir() and not target.is_symlink():
@@ -101,9 +124,19 @@ def simulate(
     gnss: bool = typer.Option(True, "--gnss/--no-gnss"),
     camera: str = typer.Option("film-153", help="film-153 or a digital preset"),
     name: str | None = typer.Option(None, help="Block name (default sim-SCALE-SEED)"),
+    crs: str = typer.Option("local", help="local, or the EPSG code of a projected CRS: the "
+                            "block is placed at the centre of its area of use (ellipsoidal "
+                            "heights)"),
+    contractor: str | None = typer.Option(None, help="Contractor written into block.toml"),
+    project: str | None = typer.Option(None, help="Project written into block.toml"),
+    flown: str | None = typer.Option(None, help="Date flown, YYYY-MM-DD, for block.toml"),
 ) -> None:
     """Simulate a block design and write it in the exchange format (truth beside it)."""
+    from qc.formats.options import Provenance
     from solver.simulation.simulate import CAMERAS, BlockDesign, design_for_scale
+
+    provenance = Provenance.parse(contractor, project, flown)
+    placed = placement(crs)
 
     if camera not in CAMERAS:
         raise typer.BadParameter(f"--camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
@@ -116,7 +149,7 @@ def simulate(
     overrides: dict[str, Any] = dict(strips=strips, photos_per_strip=photos_per_strip,
                                      cross_strips=cross_strips, seed=seed, imu=imu,
                                      check_points=check_points, gnss_model=gnss_model,
-                                     gnss=gnss, camera=CAMERAS[camera])
+                                     gnss=gnss, camera=CAMERAS[camera], **placed)
     if gcp_every is not None:
         overrides["photos_per_gcp"] = gcp_every
     if tie_points is not None:
@@ -136,7 +169,7 @@ def simulate(
             return
     assert out_dir is not None
     with working(f"simulating {strips} x {photos_per_strip} photos"):
-        sim = simulate_into(design, out_dir, name)
+        sim = simulate_into(design, out_dir, name, provenance)
     b = sim.block
     (err if as_json else out).print(
         f"wrote {out_dir}: {b.n_photos} photos, {b.n_points} points, "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime as dt
 from collections.abc import Sequence
 
 import numpy as np
@@ -150,7 +151,8 @@ def _none(v: float) -> float | None:
 
 
 def from_solver_block(block: Block, photo_strip: Sequence[str] = (),
-                      contractor: str | None = None, description: str | None = None) -> BlockFile:
+                      contractor: str | None = None, description: str | None = None,
+                      project: str | None = None, flown: dt.date | None = None) -> BlockFile:
     """The exchange-format form of a solver block (e.g. a simulated one): mm, m, rad.
 
     Each group's a-priori sigma is the median of its rows; rows that differ carry their own.
@@ -158,7 +160,8 @@ def from_solver_block(block: Block, photo_strip: Sequence[str] = (),
     f = block.frame
     height = "local" if f.local else ("orthometric" if f.vertical_epsg else "ellipsoidal")
     meta = BlockMeta(name=block.name, photo_scale=block.photo_scale, description=description,
-                     contractor=contractor, horizontal_epsg=f.horizontal_epsg,
+                     contractor=contractor, project=project, flown=flown,
+                     horizontal_epsg=f.horizontal_epsg,
                      vertical_epsg=f.vertical_epsg, height_type=height, local=f.local,
                      angle_unit="rad", image_unit="mm", image_origin="centre", image_y_axis="up")
     groups = tuple(_group_spec(block, i) for i in range(len(block.groups)))

@@ -133,4 +133,4 @@ def read_format(path: Path, fmt: str | None, options: ImportOptions) -> tuple[Bl
     if options.gnss_model_given and fmt == "photomodeler":
         raise UnknownFormatError("--gnss-model: not used with the photomodeler format "
                                  "(it has no GNSS centres)")
-    return reader(delivery, options), fmt
+    return options.provenance.applied(reader(delivery, options)), fmt

@@ -7,14 +7,15 @@ is refused with an error that names it; nothing is guessed.
 
 from __future__ import annotations
 
+import datetime as dt
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pyproj import CRS
 from pyproj.exceptions import CRSError
 
 from qc.errors import AtqcError
-from qc.exchange.model import GroupSpec
+from qc.exchange.model import BlockFile, GroupSpec
 
 SIGMA_KINDS = {"image": 1, "control": 2, "gnss": 1, "imu": 1}
 SIGMA_UNITS = {"image": "um", "control": "m (horizontal,vertical)", "gnss": "m",
@@ -45,6 +46,39 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Provenance:
+    """Who delivered a block, for which project, flown when (``None``: not given)."""
+
+    contractor: str | None = None
+    project: str | None = None
+    flown: dt.date | None = None
+
+    @classmethod
+    def parse(cls, contractor: str | None, project: str | None,
+              flown: str | None) -> Provenance:
+        """The options as given on the command line (text, an ISO date), checked."""
+        for option, text in (("--contractor", contractor), ("--project", project)):
+            if text is not None and (not text.strip() or len(text) > 256
+                                     or any(not c.isprintable() for c in text)):
+                raise OptionError(f"{option} must be 1-256 printable characters, got {text!r}")
+        try:
+            date = None if flown is None else dt.date.fromisoformat(flown)
+        except ValueError:
+            raise OptionError(f"--flown must be a date YYYY-MM-DD, got {flown!r}") from None
+        return cls(contractor and contractor.strip(), project and project.strip(), date)
+
+    def applied(self, block: BlockFile) -> BlockFile:
+        """``block`` with the values the delivery does not state; a value that differs from
+        the one the delivery states is refused."""
+        given = {k: v for k, v in vars(self).items() if v is not None}
+        for key, value in given.items():
+            stated = getattr(block.meta, key)
+            if stated is not None and stated != value:
+                raise OptionError(f"--{key} {value}: the delivery states {key} {stated}")
+        return replace(block, meta=replace(block.meta, **given)) if given else block
+
+
+@dataclass(frozen=True)
 class ImportOptions:
     """Values for what a delivery lacks (``None``: not given)."""
 
@@ -58,6 +92,8 @@ class ImportOptions:
     pixel_size: float | None = None
     presets: tuple[tuple[str, str], ...] = ()
     """``(preset, file)`` pairs of ``--preset`` (the text reader's layouts)."""
+    provenance: Provenance = field(default_factory=lambda: Provenance())
+    """``--contractor``, ``--project``, ``--flown``: who flew it, for what, when."""
 
     def frame(self, fmt: str) -> Frame:
         if self.crs is None:

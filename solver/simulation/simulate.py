@@ -144,7 +144,10 @@ class BlockDesign:
     """Added to every GNSS height [m] (e.g. a wrong antenna height or geoid), not modelled
     by a shift when the profiles have none."""
     epsg_centre: tuple[float, float] | None = None
-    """Place the block in EPSG:2180 around this (easting, northing) instead of a local frame."""
+    """Place the block in EPSG:``epsg`` around this (easting, northing) instead of a local
+    frame."""
+    epsg: int = 2180
+    """The projected CRS the block is placed in (with ``epsg_centre``; ellipsoidal heights)."""
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -449,7 +452,8 @@ def _approxlayout_points(d: BlockDesign, rng: np.random.Generator, xyz: FloatArr
 
 
 def _placed(sim: SimulatedBlock) -> SimulatedBlock:
-    """The block moved into EPSG:2180 (ellipsoidal heights) around ``design.epsg_centre``:
+    """The block moved into EPSG:``design.epsg`` (ellipsoidal heights) around
+    ``design.epsg_centre``:
     the simulation's frame becomes the local East-North-Up frame of the adjustment, tangent
     at the centre of the block at the terrain height, so the earth's curvature and the map
     projection are in the data as in a real block. Positions and attitudes go through
@@ -458,7 +462,7 @@ def _placed(sim: SimulatedBlock) -> SimulatedBlock:
 
     b, t, d = sim.block, sim.truth, sim.design
     assert d.epsg_centre is not None
-    frame = Frame(horizontal_epsg=2180)
+    frame = Frame(horizontal_epsg=d.epsg)
     centre = np.array([*d.epsg_centre, d.terrain_height])
     local = LocalFrame.from_block_frame(frame, centre)
     xy = t.photo_eo[:, :2]

@@ -109,3 +109,30 @@ def test_metashape_import(db_url: str) -> None:
     r = atqc("import", str(metashape), "--scale", "4000", "--name", "ms", url=db_url)
     assert "format: metashape (detected)" in r.stderr
     assert "archived block 'ms' version 1" in r.stdout and "6 image points" in r.stdout
+
+
+def test_who_what_when_come_from_the_options_where_the_delivery_says_nothing(
+        db_url: str, tmp_path: Path) -> None:
+    import json
+
+    who = ("--contractor", "Geodezja Łódź sp. z o.o.", "--project", "LPIS 2026",
+           "--flown", "2026-05-14")
+    r = atqc("import", str(FIXTURE), "--crs", "2180", "--scale", "13000", "--name", "bw",
+             *SIGMAS, "--flown", "14.05.2026", url=db_url, check=False)
+    assert r.returncode == 1 and "--flown must be a date YYYY-MM-DD" in r.stderr
+    atqc("import", str(FIXTURE), "--crs", "2180", "--scale", "13000", "--name", "bw",
+         *SIGMAS, *who, url=db_url)
+    atqc("simulate", "--strips", "2", "--photos-per-strip", "5", "--crs", "2180",
+         "--contractor", "Sim Aero", "--project", "plan-7", "--flown", "2026-06-01",
+         "--out", str(tmp_path / "sim"))
+    r = atqc("import", str(tmp_path / "sim"), "--contractor", "Other", url=db_url,
+             check=False)
+    assert r.returncode == 1 and "the delivery states contractor Sim Aero" in r.stderr
+    atqc("import", str(tmp_path / "sim"), url=db_url)
+    rows = {b["name"]: b for b in json.loads(atqc("blocks", "--json", url=db_url).stdout)}
+    assert (rows["bw"]["contractor"], rows["bw"]["project"], str(rows["bw"]["flown"])) == (
+        "Geodezja Łódź sp. z o.o.", "LPIS 2026", "2026-05-14")
+    sim = rows["sim-13000-0"]
+    assert (sim["contractor"], sim["project"], str(sim["flown"])) == (
+        "Sim Aero", "plan-7", "2026-06-01")
+    assert sim["srid"] == 2180
