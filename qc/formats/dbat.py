@@ -12,6 +12,7 @@ contractor's sigma0 and its reported orientations and control and check points
 
 from __future__ import annotations
 
+import math
 import re
 import statistics
 import xml.etree.ElementTree as ET
@@ -38,6 +39,13 @@ from qc.formats.source import Delivery
 
 NAME = "DBAT"
 SCRIPT_MARK = b"dbat_script_version"
+CAMERA_MARK = "dbat_camera_version"
+EO_COLUMNS = {"id", "x", "y", "z", "omega", "phi", "kappa"}
+ANGLE_UNITS = {"radian": 1.0, "degrees": math.pi / 180, "gon": math.pi / 200}
+"""DBAT's ``units`` of ``<prior_eo><file>`` (code/script/parseprioreo.m)."""
+BROWN_MODEL = 3
+"""DBAT's lens model 3 (res_euler_brown_1): Brown about the principal point, y up, K/P as
+stored, which is atqc's ``brown`` with k1..k3 = K, p1, p2 = P (docs/formats.md)."""
 POINT_COLUMNS = {"id", "label", "x", "y", "z", "sx", "sy", "sz"}
 MEASUREMENT_COLUMNS = {"id", "im", "x", "y"}
 
@@ -93,6 +101,12 @@ class _Script:
         except LookupError as exc:  # the XML declaration names an encoding Python lacks
             raise FormatError(name, 1, f"not valid XML: {exc}") from None
         self.input = self._find(self.root, "input")
+        base = self.input.get("base_dir")
+        if base is not None and base.strip().rstrip("/\\") != "$HERE":
+            # DBAT resolves the input files against base_dir ($HERE: the script's folder;
+            # $DBAT, $HOME or a folder: outside the delivery).
+            raise FormatError(name, None, f"<input base_dir={base!r}>: atqc reads files "
+                              "relative to the script ($HERE) only")
 
     def _find(self, node: ET.Element, path: str) -> ET.Element:
         found = node.find(path)
@@ -115,42 +129,81 @@ class _Script:
                               f"include {sorted(required)} and be among {sorted(allowed)}")
         return columns
 
+    def _camera_nodes(self) -> list[ET.Element]:
+        """``<cameras><camera>`` in the script, or the cameras of ``<cameras><file>``."""
+        node = self._find(self.input, "cameras")
+        cams, files = node.findall("camera"), node.findall("file")
+        if cams and files:
+            raise FormatError(self.name, None, "<cameras> holds both <camera> and <file>")
+        for file in files:
+            name = self.delivery.require(self.path(file), "DBAT")
+            try:
+                root = ET.fromstring(self.delivery.data(name))
+            except ET.ParseError as exc:
+                raise FormatError(name, exc.position[0], f"not valid XML: {exc}") from None
+            if root.get(CAMERA_MARK) is None:
+                raise FormatError(name, None, f"not a DBAT camera file (no {CAMERA_MARK})")
+            cams += root.findall("cameras/camera")
+        return cams
+
+    def camera_files(self) -> list[str]:
+        return [self.delivery.require(self.path(f), "DBAT")
+                for f in self._find(self.input, "cameras").findall("file")]
+
     def camera(self) -> Camera:
-        cams = self._find(self.input, "cameras").findall("camera")
+        cams = self._camera_nodes()
         if len(cams) != 1:
             raise FormatError(self.name, None, f"{len(cams)} cameras; atqc reads DBAT scripts "
                               "with one camera")
         cam = cams[0]
         if (cam.findtext("unit") or "").strip() != "mm":
             raise FormatError(self.name, None, "camera unit must be mm")
-        sensor, pixels = self._numbers(cam, "sensor", 2), self._numbers(cam, "image", 2)
-        pp, c = self._numbers(cam, "pp", 2), self._numbers(cam, "cc", 1)[0]
-        distortion = [*self._numbers(cam, "K", 3, 0.0), *self._numbers(cam, "P", 2, 0.0)]
-        if any(distortion):
-            raise FormatError(self.name, None, "the camera has DBAT lens distortion K/P "
-                              f"{distortion}: its coefficients are not yet mapped onto atqc's "
-                              "model, so the block is refused rather than approximated")
+        pixels = self._numbers(cam, "image", 2)
         if self._numbers(cam, "skew", 1, 0.0) != [0.0] or self._numbers(
                 cam, "aspect", 1, 1.0) != [1.0]:
             raise FormatError(self.name, None, "camera skew / aspect other than 0 / 1 cannot "
                               "be represented")
-        w, h = sensor
+        sensor_text = (cam.findtext("sensor") or "").split(",")
+        if len(sensor_text) == 2 and sensor_text[0].strip() == "auto":
+            # parsedbatxmlcamstruct.m: width = aspect * height * image width / image height
+            h = self._numbers(cam, "sensor", 1, text=sensor_text[1])[0]
+            w = h * pixels[0] / pixels[1]
+        else:
+            w, h = self._numbers(cam, "sensor", 2)
+        pp, c = self._numbers(cam, "pp", 2), self._numbers(cam, "cc", 1)[0]
+        k = self._numbers(cam, "K", None, 0.0)
+        p = self._numbers(cam, "P", None, 0.0)
+        if len(k) > 3 or len(p) > 2:
+            raise FormatError(self.name, None, f"camera K {k} / P {p}: atqc's brown model has "
+                              "K1..K3 and P1, P2")
+        model = cam.findtext("model")
+        distortion: dict[str, float] = {}
+        if any(k) or any(p):
+            if model is None or model.strip() != str(BROWN_MODEL):
+                raise FormatError(self.name, None, f"camera lens model {model!r} with non-zero "
+                                  f"K/P: atqc maps DBAT's backward model {BROWN_MODEL} only")
+            k, p = [*k, 0.0, 0.0, 0.0][:3], [*p, 0.0, 0.0][:2]
+            distortion = {"k1": k[0], "k2": k[1], "k3": k[2], "p1": p[0], "p2": p[1]}
         spec = CameraSpec(name=(cam.findtext("name") or "camera").strip(),
                           principal_distance=c, principal_point=(pp[0] - w / 2, h / 2 - pp[1]),
                           format=(w, h), pixel_size=w / pixels[0],
-                          pixels=(int(pixels[0]), int(pixels[1])))
+                          pixels=(int(pixels[0]), int(pixels[1])),
+                          distortion_model="brown" if distortion else "none",
+                          distortion=distortion)
         return Camera(spec, (w, h), w / pixels[0])
 
-    def _numbers(self, node: ET.Element, tag: str, n: int, default: float | None = None
-                 ) -> list[float]:
-        text = node.findtext(tag)
+    def _numbers(self, node: ET.Element, tag: str, n: int | None,
+                 default: float | None = None, text: str | None = None) -> list[float]:
+        """``n`` comma-separated numbers of ``<tag>`` (``None``: any count)."""
+        if text is None:
+            text = node.findtext(tag)
         if text is None and default is not None:
-            return [default] * n
+            return [default] * (n or 0)
         try:
             values = [float(v) for v in (text or "").split(",")]
         except ValueError:
             values = []
-        if len(values) != n:
+        if (n is None and not values) or (n is not None and len(values) != n):
             raise FormatError(self.name, None, f"camera <{tag}> must hold {n} numbers")
         return values
 
@@ -208,9 +261,31 @@ def read_dbat(delivery: Delivery, options: ImportOptions) -> BlockFile:
 
 def _used_files(script: _Script) -> list[str]:
     """The delivery files the script's input names (the result file is not part of it)."""
-    files = [f for tag in ("ctrl_pts", "check_pts", "images", "image_pts")
+    files = [f for tag in ("ctrl_pts", "check_pts", "images", "image_pts", "prior_eo")
              for f in script.input.findall(f"{tag}/file")]
-    return sorted({script.delivery.require(script.path(f), "DBAT") for f in files})
+    return sorted({*(script.delivery.require(script.path(f), "DBAT") for f in files),
+                   *script.camera_files()})
+
+
+def _prior_eo(script: _Script) -> dict[str, tuple[float | None, ...]]:
+    """``<prior_eo>``: approximate X0, Y0, Z0, omega, phi, kappa (rad) by photo id."""
+    out: dict[str, tuple[float | None, ...]] = {}
+    for file in script.input.findall("prior_eo/file"):
+        columns = script.columns(file, EO_COLUMNS, {"id"})
+        units = file.get("units")
+        has_angles = bool({"omega", "phi", "kappa"} & set(columns))
+        if has_angles and units not in ANGLE_UNITS:
+            raise FormatError(script.name, None, f"<prior_eo> units {units!r}: one of "
+                              f"{', '.join(ANGLE_UNITS)} (DBAT refuses angles without units)")
+        scale = ANGLE_UNITS.get(units or "radian", 1.0)
+        for r, row in _csv(script.delivery, script.path(file), columns):
+            if row["id"] in out:
+                r.fail(f"photo {row['id']!r} has a prior EO already")
+            out[row["id"]] = tuple(
+                None if c not in row else r.number(columns.index(c), c)
+                * (scale if c in ("omega", "phi", "kappa") else 1.0)
+                for c in ("x", "y", "z", "omega", "phi", "kappa"))
+    return out
 
 
 def _photos(script: _Script, camera: Camera, origins: Origins) -> tuple[PhotoRow, ...]:
@@ -218,12 +293,16 @@ def _photos(script: _Script, camera: Camera, origins: Origins) -> tuple[PhotoRow
     if not files:
         raise FormatError(script.name, None, "no <images><file> in the DBAT script")
     rows: list[PhotoRow] = []
+    prior = _prior_eo(script)
     for file in files:
         columns = script.columns(file, {"id", "path"}, {"id"})
         for r, row in _csv(script.delivery, script.path(file), columns):
             origins.add("photos", len(rows), r.file, r.line)
-            rows.append(PhotoRow(row["id"], camera.spec.name, None, None, None,
-                                 None, None, None, None, None, None))
+            eo = prior.pop(row["id"], (None,) * 6)
+            rows.append(PhotoRow(row["id"], camera.spec.name, None, None, None, *eo))
+    if prior:
+        raise FormatError(script.name, None, f"<prior_eo> names photos that are not images "
+                          f"of the script: {sorted(prior)[:5]}")
     return tuple(rows)
 
 

@@ -94,11 +94,21 @@ def test_broken_files_are_refused_with_file_and_line(tmp_path: Path, file: str, 
     assert f"{exc.value.file}:{exc.value.line}" == where
 
 
-def test_lens_distortion_is_refused_not_approximated(tmp_path: Path) -> None:
+def test_lens_model_3_is_atqc_brown(tmp_path: Path) -> None:
     d = Path(shutil.copytree(SXB, tmp_path / "sxb"))
     script = d / "sxb.xml"
     script.write_text(script.read_text().replace("<K>0,0,0</K>", "<K>1e-5,0,0</K>"))
-    with pytest.raises(FormatError, match="not yet mapped"):
+    camera = read_format(d, None, OPTIONS)[0].cameras[0]
+    assert camera.distortion_model == "brown"
+    assert camera.distortion == {"k1": 1e-5, "k2": 0.0, "k3": 0.0, "p1": 0.0, "p2": 0.0}
+
+
+def test_lens_distortion_of_another_model_is_refused(tmp_path: Path) -> None:
+    d = Path(shutil.copytree(SXB, tmp_path / "sxb"))
+    script = d / "sxb.xml"
+    text = script.read_text().replace("<K>0,0,0</K>", "<K>1e-5,0,0</K>")
+    script.write_text(text.replace("<model>3</model>", "<model>-1</model>"))
+    with pytest.raises(FormatError, match="backward model 3 only"):
         read_format(d, None, OPTIONS)
 
 
