@@ -17,6 +17,7 @@ import psycopg
 import shapely
 from psycopg.types.json import Jsonb
 
+from qc.archive.reading import ReadingCheck, reading_check, store_reading_check
 from qc.database.bulk import (
     FLOAT8,
     GEOM,
@@ -41,6 +42,8 @@ class ArchivedBlock:
     version: int
     counts: dict[str, int]
     seconds: float
+    reading: ReadingCheck | None = None
+    """The reading check archived with it (a delivery with the contractor's orientations)."""
 
 
 def archive_block(conn: psycopg.Connection, block: BlockFile,
@@ -48,6 +51,7 @@ def archive_block(conn: psycopg.Connection, block: BlockFile,
     """Store ``block`` in the archive inside the connection's current transaction."""
     start = time.perf_counter()
     _check_srid(conn, block)
+    reading = reading_check(block)
     version = _version(conn, block, new_version)
     block_id = _insert_block(conn, block, version)
     ids = _Ids(conn, block_id, block)
@@ -55,9 +59,12 @@ def archive_block(conn: psycopg.Connection, block: BlockFile,
     _copy_points(conn, block, ids)
     _copy_measurements(conn, block, ids)
     _insert_report(conn, block, ids)
+    if reading is not None:
+        store_reading_check(conn, block_id, np.array([ids.photo[p.photo] for p in block.photos],
+                                                     dtype=np.int64), reading)
     conn.execute(sql("archive/seal.sql"), {"block_id": block_id})
     return ArchivedBlock(block_id, block.meta.name, version, block.counts(),
-                         time.perf_counter() - start)
+                         time.perf_counter() - start, reading)
 
 
 def _check_srid(conn: psycopg.Connection, block: BlockFile) -> None:

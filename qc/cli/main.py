@@ -21,6 +21,7 @@ from qc.cli.output import (
     print_rows,
     reports_errors,
     show_warnings_briefly,
+    warn,
 )
 from qc.cli.plan import register as register_plan
 from qc.cli.progress import working
@@ -159,6 +160,11 @@ def import_(path: Path = typer.Argument(..., help="Block folder or .zip"),
     counts = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in a.counts.items())
     out.print(f"archived block {a.name!r} version {a.version} (id {a.block_id}): {counts} "
               f"in {a.seconds:.2f} s", highlight=False)
+    if a.reading is not None:
+        out.print(a.reading.summary(), highlight=False)
+        loud = a.reading.warning()
+        if loud:
+            warn(loud)
 
 
 @app.command("export")

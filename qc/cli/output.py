@@ -83,6 +83,12 @@ def reports_errors(func: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
+def warn(message: str) -> None:
+    """``atqc: warning: MESSAGE`` on stderr, in bold."""
+    err.print(Text.assemble(("atqc: warning:", "bold yellow"), " ", (clean(message), "bold")),
+              soft_wrap=True)
+
+
 def error(message: str) -> None:
     """``atqc: error: MESSAGE`` on stderr."""
     err.print(Text.assemble(("atqc: error:", "red"), " ", clean(message)), soft_wrap=True)

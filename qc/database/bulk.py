@@ -25,6 +25,7 @@ TRAILER = b"\xff\xff"
 WIRE = {"i8": ">i8", "i4": ">i4", "i2": ">i2", "f8": ">f8", "b1": "?"}
 FLOAT8 = "float8"
 INT8 = "int8"
+INT4 = "int4"
 GEOM = "bytea"  # EWKB: PostGIS's binary input reads it
 
 

@@ -421,6 +421,40 @@ class ReportedPoint(Base):
     sigma_z: Mapped[float | None] = mapped_column(Double)
 
 
+class ReadingCheck(Base):
+    """The reading check of a delivery with the contractor's orientations: its tie points
+    intersected from the delivered orientations and camera and reprojected (RMS of the x and
+    y residuals; px NULL when a camera has no pixel size); ``image_sigma_um`` the delivered
+    a-priori image sigma it was judged against; ``flagged`` when the RMS is above 1.5 px or
+    above 3 times that sigma."""
+
+    __tablename__ = "reading_check"
+    __table_args__ = (*_positive("image_sigma_um"),)
+    block_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("contractor_report.block_id"),
+                                          primary_key=True)
+    rms_px: Mapped[float | None] = mapped_column(Double)
+    rms_um: Mapped[float | None] = mapped_column(Double)
+    n_points: Mapped[int] = mapped_column(Integer, nullable=False)
+    n_observations: Mapped[int] = mapped_column(Integer, nullable=False)
+    image_sigma_um: Mapped[float | None] = mapped_column(Double)
+    flagged: Mapped[bool] = mapped_column(Boolean, nullable=False)
+
+
+class ReadingCheckPhoto(Base):
+    """The reading check per photo: the RMS of its checked image measurements."""
+
+    __tablename__ = "reading_check_photo"
+    __table_args__ = (
+        ForeignKeyConstraint(["block_id", "photo_id"], ["photo.block_id", "photo.id"]),
+    )
+    block_id: Mapped[int] = mapped_column(BigInteger, ForeignKey("reading_check.block_id"),
+                                          primary_key=True)
+    photo_id: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    rms_px: Mapped[float | None] = mapped_column(Double)
+    rms_um: Mapped[float | None] = mapped_column(Double)
+    n_observations: Mapped[int] = mapped_column(Integer, nullable=False)
+
+
 ARCHIVE_TABLES: tuple[str, ...] = tuple(
     t.name for t in Base.metadata.sorted_tables if t.name not in ("contractor", "project")
 )

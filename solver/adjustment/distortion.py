@@ -83,20 +83,18 @@ def to_normalised(model: str, xbar: FloatArray, ybar: FloatArray,
                   c: float) -> tuple[FloatArray, FloatArray]:
     """The program's normalised camera coordinates of image point (xbar, ybar) [mm].
 
-    COLMAP/OpenCV and Metashape: camera x right, y down, z forward, (X/Z, Y/Z), so
-    ``(xbar / c, -ybar / c)``. Pix4D: the PATB camera frame (x right, y up, z backward),
-    (X'/Z', Y'/Z') with Z' < 0 in front, so ``(-xbar / c, -ybar / c)``.
+    COLMAP/OpenCV, Metashape and Pix4D: the normalised coordinates of the y-down pixel frame
+    (camera x right, y down, z forward, (X/Z, Y/Z)), so ``(xbar / c, -ybar / c)``. For Pix4D
+    this is what its own deliveries show (a real params folder reprojects its tie points to
+    1.1 px with it, 2.8 px with the PATB frame's (X'/Z', Y'/Z') that its manual's angle
+    convention suggests: the tangential terms change sign).
     """
-    if model == "pix4d":
-        return -xbar / c, -ybar / c
     return xbar / c, -ybar / c
 
 
 def from_normalised(model: str, xn: FloatArray, yn: FloatArray,
                     c: float) -> tuple[FloatArray, FloatArray]:
     """Inverse of :func:`to_normalised`."""
-    if model == "pix4d":
-        return -c * xn, -c * yn
     return c * xn, -c * yn
 
 

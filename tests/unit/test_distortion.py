@@ -87,15 +87,15 @@ def test_metashape_model_as_its_manual_writes_it() -> None:
 def test_pix4d_model_as_its_manual_writes_it() -> None:
     p = {"r1": -0.1, "r2": 0.04, "r3": -0.006, "t1": 3e-4, "t2": -1e-4}
     xyz = _camera_points()
-    # Pix4D's camera frame is PATB's: x right, y up, z backward (the OpenCV frame turned
-    # about x); homogeneous point (X'/Z', Y'/Z'), image -f x_hd + c (y up).
-    patb = np.column_stack([xyz[:, 0], -xyz[:, 1], -xyz[:, 2]])
-    xh, yh = patb[:, 0] / patb[:, 2], patb[:, 1] / patb[:, 2]
+    # Pix4D distorts the normalised coordinates of its y-down pixel frame (x right, y down,
+    # z forward: (X/Z, Y/Z)), as its real deliveries reproject; image c + f x_hd, and y up
+    # in atqc's fiducial system.
+    xh, yh = xyz[:, 0] / xyz[:, 2], xyz[:, 1] / xyz[:, 2]
     r2 = xh * xh + yh * yh
     radial = 1 + p["r1"] * r2 + p["r2"] * r2**2 + p["r3"] * r2**3
     xhd = radial * xh + 2 * p["t1"] * xh * yh + p["t2"] * (r2 + 2 * xh * xh)
     yhd = radial * yh + 2 * p["t2"] * xh * yh + p["t1"] * (r2 + 2 * yh * yh)
-    expected = np.column_stack([PP[0] - C * xhd, PP[1] - C * yhd])
+    expected = np.column_stack([PP[0] + C * xhd, PP[1] - C * yhd])
     got = measured_coordinates("pix4d", _ideal_mm(xyz), p, PP, C)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9)
     np.testing.assert_allclose(ideal_coordinates("pix4d", got, p, PP, C), _ideal_mm(xyz),
