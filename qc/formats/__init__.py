@@ -8,12 +8,19 @@ transaction import, with its source hash and ``file:line`` errors. See ``docs/fo
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from qc.errors import AtqcError
 from qc.exchange.metadata import TOML
 from qc.exchange.model import BlockFile
-from qc.formats.options import ImportOptions
+from qc.formats.options import (
+    SIGMA_KINDS,
+    ImportOptions,
+    MissingOptionError,
+    MissingSigmaError,
+    sigma_option,
+)
 from qc.formats.source import Delivery, read_delivery
 
 
@@ -133,4 +140,34 @@ def read_format(path: Path, fmt: str | None, options: ImportOptions) -> tuple[Bl
     if options.gnss_model_given and fmt == "photomodeler":
         raise UnknownFormatError("--gnss-model: not used with the photomodeler format "
                                  "(it has no GNSS centres)")
-    return options.provenance.applied(reader(delivery, options)), fmt
+    return options.provenance.applied(_read_naming_every_missing_sigma(
+        reader, delivery, options)), fmt
+
+
+PLACEHOLDER_SIGMA = 1.0
+"""Stands for a missing sigma while the rest of the delivery is read for further missing ones."""
+
+
+def _read_naming_every_missing_sigma(reader: Reader, delivery: Delivery,
+                                     options: ImportOptions) -> BlockFile:
+    """``reader(delivery, options)``; when sigmas are missing, one error names every
+    observation group that lacks one, with the option that gives it."""
+    missing: list[MissingSigmaError] = []
+    while True:
+        try:
+            block = reader(delivery, options)
+            break
+        except MissingSigmaError as exc:
+            if any(m.kind == exc.kind for m in missing):
+                raise
+            missing.append(exc)
+            values = (PLACEHOLDER_SIGMA,) * SIGMA_KINDS[exc.kind]
+            options = replace(options, sigmas={**options.sigmas, exc.kind: values})
+    if len(missing) == 1:
+        raise missing[0]
+    if missing:
+        raise MissingOptionError(
+            f"a {missing[0].fmt} delivery has no a-priori sigma for its "
+            f"{', '.join(m.kind for m in missing)} observations: give "
+            + ", ".join(sigma_option(m.kind) for m in missing))
+    return block

@@ -26,6 +26,21 @@ class MissingOptionError(AtqcError):
     """The delivery lacks something the archive needs: the message names the option."""
 
 
+class MissingSigmaError(MissingOptionError):
+    """The delivery has observations of ``kind`` but no a-priori sigma for them."""
+
+    def __init__(self, fmt: str, kind: str) -> None:
+        self.fmt, self.kind = fmt, kind
+        super().__init__(f"a {fmt} delivery has {kind} observations but no a-priori sigma for "
+                         f"them: give {sigma_option(kind)}")
+
+
+def sigma_option(kind: str) -> str:
+    """The option that gives the a-priori sigma of ``kind``, with its unit."""
+    example = "H,V" if SIGMA_KINDS[kind] == 2 else "S"
+    return f"--sigma {kind}={example} ({SIGMA_UNITS[kind]})"
+
+
 class OptionError(AtqcError):
     """An import option has a value that cannot be used."""
 
@@ -114,11 +129,7 @@ class ImportOptions:
         """The observation group of ``kind`` with its a-priori sigma from ``--sigma``."""
         values = self.sigmas.get(kind)
         if values is None:
-            n = SIGMA_KINDS[kind]
-            example = "H,V" if n == 2 else "S"
-            raise MissingOptionError(f"a {fmt} delivery has {kind} observations but no a-priori "
-                                     f"sigma for them: give --sigma {kind}={example} "
-                                     f"({SIGMA_UNITS[kind]})")
+            raise MissingSigmaError(fmt, kind)
         if kind == "control":
             return GroupSpec(kind, kind, sigma_horizontal=values[0], sigma_vertical=values[1])
         return GroupSpec(kind, kind, sigma=values[0])
