@@ -50,7 +50,21 @@ def _delivery(d: BlockReportData, lang: Language) -> list[tuple[str, str]]:
             (lang.t("flown"), str(b["flown"] or DASH)),
             (lang.t("archived_at"), b["archived_at"].strftime("%Y-%m-%d")),
             (lang.t("crs"), _crs(b)), (lang.t("source_hash"), b["source_hash"])] + [
-            (lang.t(k), str(b[k])) for k in counts]
+            (lang.t(k), str(b[k])) for k in counts] + _reading_check(b, lang)
+
+
+def _reading_check(b: dict[str, Any], lang: Language) -> list[tuple[str, str]]:
+    """The import's reading check: the delivery's tie points reprojected from its own
+    orientations and camera (none for a delivery without them)."""
+    if b.get("reading_observations") is None:
+        return []
+    px = "" if b["reading_rms_px"] is None else f"{lang.num(b['reading_rms_px'], 2)} px, "
+    um = "µm" if lang.code == "pl" else "um"
+    text = (f"{px}{lang.num(b['reading_rms_um'], 2)} {um} ({b['reading_observations']} "
+            f"{lang.t('image_measurements')})")
+    if b["reading_flagged"]:
+        text += f" - {lang.t('reading_flagged')}"
+    return [(lang.t("reading_check"), text)]
 
 
 def _adjustment(d: BlockReportData, lang: Language) -> list[tuple[str, str]]:

@@ -56,3 +56,16 @@ def test_the_reading_check_is_printed_stored_and_flags_a_misread_camera(
     ok, bad = rows["sim-13000-7"], rows["misread"]
     assert ok["reading_rms_px"] < 1.5 and ok["reading_flagged"] is False
     assert bad["reading_rms_px"] > 1.5 and bad["reading_flagged"] is True
+
+
+def test_the_block_report_shows_the_reading_check(db_url: str, tmp_path: Path) -> None:
+    good = _delivery_with_orientations(tmp_path)
+    atqc("import", str(_misread(good, tmp_path / "misread", 20.0)), url=db_url)
+    atqc("run", "misread", url=db_url)
+    atqc("worker", "--drain", url=db_url, timeout=600)
+    for lang, words in (("en", "THE DELIVERY DOES NOT REPROJECT"),
+                        ("pl", "DOSTAWA NIE REPROJEKTUJE SIĘ")):
+        atqc("report", "block", "misread", "--lang", lang, "--out", str(tmp_path / lang),
+             url=db_url, timeout=600)
+        (html,) = (tmp_path / lang).glob("*.html")
+        assert words in html.read_text()

@@ -1,4 +1,5 @@
--- The block of a block report: delivery facts (block_info), its CRS, source hash and counts.
+-- The block of a block report: delivery facts (block_info), its CRS, source hash, counts and
+-- the reading check of its import.
 SELECT i.block_id, i.block, i.version, i.latest_version, i.contractor, i.project, i.camera,
        i.photo_scale, i.flown, i.archived_at, i.srid, b.horizontal_epsg, b.vertical_epsg,
        b.height_type, b.local_frame, b.source_hash,
@@ -13,7 +14,10 @@ SELECT i.block_id, i.block, i.version, i.latest_version, i.contractor, i.project
            AS image_measurements,
        (SELECT count(*) FROM atqc.gnss_measurement m WHERE m.block_id = b.id)
            AS gnss_measurements,
-       (SELECT count(*) FROM atqc.imu_measurement m WHERE m.block_id = b.id) AS imu_measurements
+       (SELECT count(*) FROM atqc.imu_measurement m WHERE m.block_id = b.id) AS imu_measurements,
+       rc.rms_px AS reading_rms_px, rc.rms_um AS reading_rms_um,
+       rc.n_observations AS reading_observations, rc.flagged AS reading_flagged
   FROM atqc.block_info i
   JOIN atqc.block b ON b.id = i.block_id
+  LEFT JOIN atqc.reading_check rc ON rc.block_id = b.id
  WHERE i.block_id = %(block_id)s;
