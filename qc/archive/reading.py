@@ -56,14 +56,21 @@ class ReadingCheck:
                 f"orientations and camera{sigma}")
 
     def warning(self) -> str | None:
-        """The loud warning of a flagged check, with the photos that reproject worst."""
+        """The loud warning of a flagged check, saying which limit it passed."""
         if not self.flagged:
             return None
+        r = self.reprojection
+        if math.isfinite(r.rms_px) and r.rms_px > FLAG_PX:
+            limit = f"above {FLAG_PX} px"
+        else:
+            assert self.image_sigma_um is not None
+            limit = (f"{r.rms_um / self.image_sigma_um:.1f}x the image sigma of "
+                     f"{self.image_sigma_um:.2f} um it is archived with, above "
+                     f"{FLAG_SIGMA_RATIO:g}x; or that sigma is optimistic")
         return ("THE DELIVERY DOES NOT REPROJECT: its tie points, intersected from the "
                 "delivered orientations and camera, miss their image measurements by "
-                f"{self.reprojection.rms_um:.2f} um RMS (flagged above {FLAG_PX} px or "
-                f"{FLAG_SIGMA_RATIO:g}x the delivered image sigma): the delivery is not "
-                "self-consistent, or it was read wrongly (camera, lens model, angles)")
+                f"{r.rms_um:.2f} um RMS ({limit}): the delivery is not self-consistent, "
+                "or it was read wrongly (camera, lens model, angles)")
 
 
 def reading_check(block: BlockFile) -> ReadingCheck | None:

@@ -23,12 +23,14 @@ from qc.exchange.model import (
     BlockFile,
     BlockMeta,
     CameraSpec,
+    ContractorReportSpec,
     ControlRow,
     GnssRow,
     ImageRow,
     PhotoRow,
     PointRow,
     ProfileSpec,
+    ReportedPhotoRow,
 )
 from qc.exchange.tables import Column, number, positive, rows, text
 from qc.formats.check import Origins, check_block
@@ -168,7 +170,7 @@ def read_colmap(delivery: Delivery, options: ImportOptions) -> BlockFile:
     images = read_images(names[1], delivery.data(names[1]), cameras)
     points = read_points(names[2], delivery.data(names[2]))
     origins = Origins(names[1])
-    photos, image = _photos_and_image(images, cameras, points, origins)
+    photos, image, repeated = _photos_and_image(images, cameras, points, origins)
     gnss_file, control_file = delivery.find(GNSS), delivery.find(CONTROL)
     gnss, profiles = _gnss(delivery, gnss_file, origins, options) if gnss_file else ((), {})
     photos = tuple(p._replace(gnss_profile=profiles.get(p.photo)) for p in photos)
@@ -176,7 +178,8 @@ def read_colmap(delivery: Delivery, options: ImportOptions) -> BlockFile:
     frame = options.frame(NAME)
     meta = BlockMeta(
         name=options.name or delivery.path.stem, photo_scale=options.scale(NAME),
-        description=f"delivered as a COLMAP text model ({', '.join(names)})",
+        description=f"delivered as a COLMAP text model ({', '.join(names)})"
+        + _repeated_note(repeated),
         horizontal_epsg=frame.horizontal_epsg, vertical_epsg=frame.vertical_epsg,
         height_type=frame.height_type, local=frame.local, angle_unit="rad", image_unit="px",
         image_origin="corner", image_y_axis="down", files=dict(DEFAULT_FILES))
@@ -187,30 +190,56 @@ def read_colmap(delivery: Delivery, options: ImportOptions) -> BlockFile:
                       tuple(ProfileSpec(n, options.gnss_model)
                             for n in dict.fromkeys(profiles.values())),
                       photos, tuple(PointRow(n, *xyz) for n, (_, xyz) in points.items()),
-                      image, control, gnss, source_hash=delivery.hash(used))
+                      image, control, gnss, report=_report(photos),
+                      source_hash=delivery.hash(used))
     check_block(block, origins)
     return block
+
+
+def _report(photos: tuple[PhotoRow, ...]) -> ContractorReportSpec:
+    """COLMAP's poses are its own adjusted result: also the contractor's reported
+    orientations (checked at import by reprojection, compared with atqc's by a QC run)."""
+    return ContractorReportSpec(software="COLMAP", photos=tuple(
+        ReportedPhotoRow(p.photo, p.x0, p.y0, p.z0, p.omega, p.phi, p.kappa) for p in photos))
 
 
 def _photos_and_image(images: list[tuple[Record, list[float], list[tuple[float, float, str]]]],
                       cameras: dict[str, CameraSpec],
                       points: dict[str, tuple[Record, tuple[float, ...]]], origins: Origins
-                      ) -> tuple[tuple[PhotoRow, ...], tuple[ImageRow, ...]]:
+                      ) -> tuple[tuple[PhotoRow, ...], tuple[ImageRow, ...], list[str]]:
+    """The photos and their image points; a point that COLMAP's track holds twice in one
+    image (two keypoints merged into one track, a fraction of a pixel apart) keeps its
+    first observation, and the repeats are returned as ``file:line (point)``."""
     photos: list[PhotoRow] = []
     image: list[ImageRow] = []
+    repeated: list[str] = []
     for head, eo, measured in images:
         cam = cameras[head.fields[8]]
         origins.add("photos", len(photos), head.file, head.line)
         photos.append(PhotoRow(head.fields[9], cam.name, None, None, None, *eo))
         ps = cam.pixel_size or 1.0
         w, h = cam.format
+        seen: set[str] = set()
         for x, y, point in measured:
             if point not in points:
                 head.fail(f"image {head.fields[9]!r}: POINT3D_ID {point} is not in {POINTS}")
+            if point in seen:
+                repeated.append(f"{head.file}:{head.line + 1} (point {point})")
+                continue
+            seen.add(point)
             origins.add("image_points", len(image), head.file, head.line + 1)
             image.append(ImageRow(head.fields[9], point, x, y, x * ps - w / 2, h / 2 - y * ps,
                                   None, "image"))
-    return tuple(photos), tuple(image)
+    return tuple(photos), tuple(image), repeated
+
+
+def _repeated_note(repeated: list[str]) -> str:
+    """What the block's description says of the repeated observations left out."""
+    if not repeated:
+        return ""
+    more = f" and {len(repeated) - 5} more" if len(repeated) > 5 else ""
+    return (f"; {len(repeated)} repeated observation(s) of a point in one image left out, "
+            f"the first kept: {', '.join(repeated[:5])}{more}")
 
 
 def _gnss(delivery: Delivery, name: str, origins: Origins, options: ImportOptions

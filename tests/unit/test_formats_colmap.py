@@ -222,3 +222,23 @@ def test_corrupted_models_are_refused_or_read(edits: list[tuple[str, str, int, i
             return
         assert {r.photo for r in block.image_points} <= {p.photo for p in block.photos}
         assert all(np.isfinite(p[5:11]).all() for p in block.photos)
+
+
+def test_a_point_observed_twice_in_one_image_keeps_its_first_observation(
+        tmp_path: Path) -> None:
+    """Real COLMAP tracks hold the same 3D point twice in one image (two keypoints merged,
+    a fraction of a pixel apart: 23 times in 16 of 40 images of a public reconstruction)."""
+    import shutil
+
+    d = Path(shutil.copytree(FIXTURE, tmp_path / "c"))
+    images = d / "images.txt"
+    images.write_text(images.read_text().replace("3000.0 2000.0 7 100.5 200.25 -1",
+                                                 "3000.0 2000.0 7 3000.6 2000.1 7 100.5 200.25 -1"))
+    block = read(d)
+    ours = [(r.photo, r.point, r.x) for r in block.image_points
+            if r.photo == "DSC_0001.JPG"]
+    assert ours.count(("DSC_0001.JPG", "7", 3000.0)) == 1
+    assert not any(p == "7" and x == 3000.6 for _, p, x in ours)
+    assert "1 repeated observation(s) of a point in one image left out" in (
+        block.meta.description or "")
+    assert "images.txt:5 (point 7)" in (block.meta.description or "")
