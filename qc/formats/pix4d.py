@@ -6,8 +6,10 @@ normalised lens model, kept exactly as the exchange format's ``pix4d`` distortio
 ``*_tp_bingo.txt`` (mm); Pix4D's adjusted orientations (``*_calibrated_external_camera_
 parameters.txt``) become the approximate exterior orientation and the contractor's reported
 one, with the sigmas and GNSS input centres of ``..._error.txt``; GCPs from
-``*_measured_gcps_position.txt``, Pix4D's estimated GCP positions as reported points.
-What the folder lacks (name, photo scale, CRS, sigmas, the pixel size without
+``*_measured_gcps_position.txt``, labelled by ``*_measured_estimated_gcps_position.txt``
+(a GCP written ``0 0 0`` has no coordinates and stays a tie point), Pix4D's estimated GCP
+positions as reported points.
+What the folder lacks (name, photo scale, CRS, image and GCP sigmas, the pixel size without
 ``*_calibrated_camera_parameters.txt``) comes from :class:`~qc.formats.options.ImportOptions`.
 See ``docs/formats.md``.
 """
@@ -36,11 +38,13 @@ from qc.exchange.model import (
 from qc.formats.check import Origins, check_block
 from qc.formats.options import ImportOptions, MissingOptionError
 from qc.formats.pix4d_files import (
+    Gcp,
+    Measured,
     Pix4dCamera,
-    Point,
     Table,
     read_camera_file,
     read_external,
+    read_gcps,
     read_image_sizes,
     read_offset,
     read_points,
@@ -63,9 +67,17 @@ MEASURED_ESTIMATED = "_measured_estimated_gcps_position.txt"
 POSITIONS = "_calibrated_images_position.txt"
 OFFSET = "_offset.xyz"
 IMAGE_SIZES = "_calibrated_camera_parameters.txt"
-SIGMA_COLUMNS = ("sigma_x", "sigma_y", "sigma_z", "sigma_omega", "sigma_phi", "sigma_kappa")
+SIGMA_COLUMNS = ("x_uncertainty", "y_uncertainty", "z_uncertainty", "omega_uncertainty",
+                 "phi_uncertainty", "kappa_uncertainty")
+"""The reported sigmas of Pix4D's adjusted EO in ``..._error.txt`` (m, degrees)."""
 GNSS_COLUMNS = ("x_gps", "y_gps", "z_gps")
-ACCURACY_COLUMNS = ("accuracy_xy", "accuracy_z")
+ACCURACY_COLUMNS = ("x_acc", "y_acc", "z_acc")
+"""The accuracies [m] of the GNSS input centres in ``..._error.txt``."""
+GCP_PREFIX = "GCP_"
+"""How the tie-point files name a GCP: ``GCP_<label>`` (``_tp_bingo.txt``: ``GCP_GCP26``)."""
+SENSOR_TOLERANCE = 1e-4
+"""Largest difference [mm] between the sensor size of a ``_tp_bingo.txt`` image line (five
+decimals) and the camera file's."""
 POSITION_TOLERANCE = 1e-3
 """Largest difference [m] between a centre of the external file and of the images-position
 file (both are Pix4D's adjusted centres)."""
@@ -115,8 +127,7 @@ class _Builder:
         self.external = read_external(external_file, delivery.data(external_file))
         self.photo_of = _image_names([o.image for o in self.external])
         self.pixels = tp_file.lower().endswith(TP_PIX4D)
-        self.measured = read_tie_points(tp_file, delivery.data(tp_file),
-                                        (3, 4) if self.pixels else (3,))
+        self.measured = read_tie_points(tp_file, delivery.data(tp_file), not self.pixels)
 
     def _file(self, suffix: str, longer: tuple[str, ...] = ()) -> tuple[str, bytes] | None:
         name = find(self.delivery, suffix, longer)
@@ -129,29 +140,32 @@ class _Builder:
         errors = self._file(ERRORS)
         table = read_table(*errors) if errors else None
         photos = self._photos()
-        image = self._image()
-        gcps = self._file(GCPS, (MEASURED_ESTIMATED,))
-        control = self._control(read_points(*gcps)) if gcps else ()
+        gcps = self._gcps()
+        image = self._image({g.label for g in gcps})
+        control = self._control([g for g in gcps if g.xyz is not None],
+                                {r.point for r in image})
         gnss = self._gnss(table) if table else ()
         if gnss:
             photos = tuple(p._replace(gnss_profile="gnss") for p in photos)
         self._check_positions()
-        report = self._report(table)
+        report = self._report(table, image)
         offset = self._file(OFFSET)
-        note = " offset {:.3f} {:.3f} {:.3f}".format(*read_offset(*offset)) if offset else ""
+        notes = ["offset {:.3f} {:.3f} {:.3f}".format(*read_offset(*offset))] if offset else []
+        notes += _uncoordinated_note(gcps, {r.point for r in image})
         profiles = (ProfileSpec("gnss", self.options.gnss_model),) if gnss else ()
-        block = BlockFile(self._meta(note), (self.camera,), self._groups(control, gnss),
+        block = BlockFile(self._meta(notes), (self.camera,), self._groups(control, gnss),
                           profiles, photos, (), image, control, gnss, report=report,
                           source_hash=self.delivery.hash(self.used))
         check_block(block, self.origins)
         return block
 
-    def _meta(self, note: str) -> BlockMeta:
+    def _meta(self, notes: list[str]) -> BlockMeta:
         frame = self.options.frame(NAME)
         return BlockMeta(
             name=self.options.name or self.delivery.path.stem,
             photo_scale=self.options.scale(NAME),
-            description=f"delivered as a Pix4D params folder ({', '.join(self.used)});{note}",
+            description="; ".join([f"delivered as a Pix4D params folder "
+                                   f"({', '.join(self.used)})", *notes]),
             horizontal_epsg=frame.horizontal_epsg, vertical_epsg=frame.vertical_epsg,
             height_type=frame.height_type, local=frame.local, angle_unit="deg",
             image_unit="px" if self.pixels else "mm",
@@ -162,10 +176,9 @@ class _Builder:
                 ) -> tuple[GroupSpec, ...]:
         groups = [self.options.group("image", NAME)]
         if control:
-            groups.append(self._group("control", [c.sigma_x for c in control],
-                                      [c.sigma_z for c in control]))
+            groups.append(self.options.group("control", NAME))
         if gnss:
-            groups.append(self._group("gnss", [g.sigma_x for g in gnss], []))
+            groups.append(self._gnss_group([g.sigma_x for g in gnss]))
         return tuple(groups)
 
     def _camera(self, cam: Pix4dCamera) -> CameraSpec:
@@ -220,67 +233,90 @@ class _Builder:
             r.fail(f"{what} {name!r} is not in the calibrated external camera parameters")
         return photo
 
-    def _image(self) -> tuple[ImageRow, ...]:
+    def _gcps(self) -> list[Gcp]:
+        """The GCPs: labelled by ``_measured_estimated_gcps_position.txt``, the coordinates of
+        ``_measured_gcps_position.txt`` (its lines in the same order); none without the
+        former (the measured file alone does not name its points)."""
+        both = self._file(MEASURED_ESTIMATED)
+        measured = self._file(GCPS)
+        if both is None:
+            if measured is not None:
+                raise FormatError(measured[0], None, "the GCPs have no labels: they are in "
+                                  f"*{MEASURED_ESTIMATED}, which is missing")
+            return []
+        return read_gcps(both, measured)
+
+    def _image(self, gcps: set[str]) -> tuple[ImageRow, ...]:
         rows: list[ImageRow] = []
         cam = self.camera
         ps = cam.pixel_size or 1.0
         w, h = cam.format
         for m in self.measured:
             photo = self._photo(m.image, m.record, "image")
+            self._check_sensor(m)
+            points = [(_point_label(p, gcps), x, y, line) for p, x, y, line in m.points]
             seen: set[str] = set()
-            for point, _, _, line in m.points:
+            for point, _, _, line in points:
                 if point in seen:
                     raise FormatError(m.record.file, line, f"point {point!r} measured twice "
                                       f"in image {m.image!r}")
                 seen.add(point)
             self.origins.extend("image_points", len(rows), m.record.file,
-                                [p[3] for p in m.points])
+                                [p[3] for p in points])
             if self.pixels:
                 rows += [ImageRow(photo, point, x, y, x * ps - w / 2, h / 2 - y * ps, None,
-                                  "image") for point, x, y, _ in m.points]
+                                  "image") for point, x, y, _ in points]
             else:
                 rows += [ImageRow(photo, point, x, y, x, y, None, "image")
-                         for point, x, y, _ in m.points]
+                         for point, x, y, _ in points]
         if not rows:
             raise FormatError(self.measured[0].record.file, None, "no image measurements")
         return tuple(rows)
 
-    def _control(self, points: list[Point]) -> tuple[ControlRow, ...]:
-        measured = {p for m in self.measured for p, *_ in m.points}
+    def _check_sensor(self, m: Measured) -> None:
+        """A ``_tp_bingo.txt`` image line's sensor size must be the camera's."""
+        if m.sensor is None:
+            return
+        w, h = self.camera.format
+        if max(abs(m.sensor[0] - w), abs(m.sensor[1] - h)) > SENSOR_TOLERANCE:
+            m.record.fail(f"image {m.image!r}: sensor {m.sensor[0]} x {m.sensor[1]} mm, the "
+                          f"camera's is {w:.5f} x {h:.5f} mm (atqc reads one-camera Pix4D "
+                          "projects)")
+
+    def _control(self, gcps: list[Gcp], measured: set[str]) -> tuple[ControlRow, ...]:
+        """The GCPs with coordinates, each measured in an image; their sigmas are
+        ``--sigma control=H,V`` (the params folder has no GCP accuracies)."""
         rows = []
-        for i, p in enumerate(points):
-            if p.label not in measured:
-                p.record.fail(f"GCP {p.label!r} is measured in no image of the tie points")
-            self.origins.add("control", i, p.record.file, p.record.line)
-            h, v = p.accuracy
-            rows.append(ControlRow(p.label, "control", *p.xyz, "full", h, h, v, "control"))
+        for i, g in enumerate(gcps):
+            if g.label not in measured:
+                g.record.fail(f"GCP {g.label!r} is measured in no image of the tie points")
+            assert g.xyz is not None
+            self.origins.add("control", i, g.record.file, g.record.line)
+            rows.append(ControlRow(g.label, "control", *g.xyz, "full", None, None, None,
+                                   "control"))
         return tuple(rows)
 
     def _gnss(self, table: Table) -> tuple[GnssRow, ...]:
         _require(table, ("imagename",))
         if not set(GNSS_COLUMNS) <= {c.lower() for c in table.columns}:
             return ()
+        _require(table, ACCURACY_COLUMNS)
         rows = []
         for i, (r, v) in enumerate(table.rows):
             photo = self._photo(v["imagename"], r, "image")
             x, y, z = (_required(r, v, c) for c in GNSS_COLUMNS)
-            h, vert = (_positive(r, v, c) for c in ACCURACY_COLUMNS)
+            sx, sy, sz = (_positive(r, v, c) for c in ACCURACY_COLUMNS)
             self.origins.add("gnss", i, r.file, r.line)
-            rows.append(GnssRow(photo, x, y, z, h, h, vert, "gnss"))
+            rows.append(GnssRow(photo, x, y, z, sx, sy, sz, "gnss"))
         return tuple(rows)
 
-    def _group(self, kind: str, horizontal: list[float | None],
-               vertical: list[float | None]) -> GroupSpec:
-        """The group's sigma from ``--sigma``, else the median of the delivered accuracies
-        (every row must have one)."""
-        given = [s for s in horizontal if s is not None]
-        if kind in self.options.sigmas or not given or len(given) < len(horizontal):
-            return self.options.group(kind, NAME)
-        if kind == "gnss":
-            return GroupSpec(kind, kind, sigma=statistics.median(given))
-        heights = [s for s in vertical if s is not None]
-        return GroupSpec(kind, kind, sigma_horizontal=statistics.median(given),
-                         sigma_vertical=statistics.median(heights))
+    def _gnss_group(self, accuracies: list[float | None]) -> GroupSpec:
+        """The GNSS group's sigma from ``--sigma gnss=S``, else the median of the delivered
+        ``X_acc`` (every row must have one; the rows keep their own X, Y, Z accuracies)."""
+        given = [s for s in accuracies if s is not None]
+        if "gnss" in self.options.sigmas or not given or len(given) < len(accuracies):
+            return self.options.group("gnss", NAME)
+        return GroupSpec("gnss", "gnss", sigma=statistics.median(given))
 
     def _check_positions(self) -> None:
         found = self._file(POSITIONS)
@@ -294,7 +330,8 @@ class _Builder:
                 r.fail(f"image {image!r}: the centre differs by {d:.3f} m from the calibrated "
                        "external camera parameters' (both are Pix4D's adjusted centres)")
 
-    def _report(self, table: Table | None) -> ContractorReportSpec:
+    def _report(self, table: Table | None, image: tuple[ImageRow, ...]
+                ) -> ContractorReportSpec:
         sigmas: dict[str, tuple[float | None, ...]] = {}
         if table is not None and set(SIGMA_COLUMNS) & {c.lower() for c in table.columns}:
             for r, v in table.rows:
@@ -305,7 +342,7 @@ class _Builder:
         estimated = self._file(ESTIMATED, (MEASURED_ESTIMATED,))
         points = []
         if estimated:
-            known = {c for m in self.measured for c, *_ in m.points}
+            known = {r.point for r in image}
             for p in read_points(*estimated):
                 if p.label not in known:
                     p.record.fail(f"GCP {p.label!r} is measured in no image of the tie points")
@@ -324,6 +361,25 @@ def _image_names(images: list[str]) -> dict[str, str]:
         if len(names) == 1 and stem not in by_name:
             by_name[stem] = names[0]
     return by_name
+
+
+def _point_label(point: str, gcps: set[str]) -> str:
+    """A tie-point file's point id as the block names it: ``GCP_<label>`` is the GCP
+    ``<label>``; any other id (a tie point's number, or a GCP's bare label) is kept."""
+    label = point.removeprefix(GCP_PREFIX)
+    return label if label != point and label in gcps else point
+
+
+def _uncoordinated_note(gcps: list[Gcp], measured: set[str]) -> list[str]:
+    """The block description's note on the GCPs without coordinates (``0 0 0``): not
+    control points; tie points where measured in images."""
+    none = [g.label for g in gcps if g.xyz is None]
+    if not none:
+        return []
+    tie = [n for n in none if n in measured]
+    return [f"GCP(s) without measured coordinates (0 0 0 in *{GCPS}), not control points: "
+            f"{', '.join(none)}, of which tie points (measured in images): "
+            f"{', '.join(tie) or 'none'}"]
 
 
 def _require(table: Table, columns: tuple[str, ...]) -> None:

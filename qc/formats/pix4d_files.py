@@ -17,6 +17,8 @@ CAMERA_HEADER = "pix4d camera calibration file"
 SENSOR = re.compile(r"sensor width of\s+([0-9.eE+-]+)\s*x\s*([0-9.eE+-]+)\s*mm", re.IGNORECASE)
 CAMERA_KEYS = ("F", "Px", "Py", "K1", "K2", "K3", "T1", "T2")
 END_OF_IMAGE = "-99"
+SENSOR_WORD = re.compile(r"H_([0-9.eE+-]+)_([0-9.eE+-]+)")
+"""The second word of a ``_tp_bingo.txt`` image line: the sensor size in mm."""
 HEADER_WORDS = ("filename", "camera", "radial", "tangential")
 
 
@@ -45,8 +47,8 @@ def read_camera_file(file: str, data: bytes) -> Pix4dCamera:
         r = Record(file, number, tuple(line.split()))
         if line.lower().startswith(CAMERA_HEADER):
             if camera is not None:
-                r.fail("a second camera: atqc reads Pix4D projects of one camera (the params "
-                       "files do not say which image was taken by which camera)")
+                r.fail("a second camera: atqc reads Pix4D projects of one camera (a rig's "
+                       "images, split by the cameraIndex of *_error.txt, are not read)")
             camera = Pix4dCamera(r)
         elif camera is None:
             r.fail(f"expected the first line 'Pix4D camera calibration file 0', got {line!r}")
@@ -159,39 +161,95 @@ def _split(text: str, sep: str | None) -> list[str]:
 
 @dataclass(frozen=True)
 class Point:
-    """A ground point of a GCP file (m), with its accuracies when given."""
+    """A line ``label, X, Y, Z`` of ``*_estimated_gcps_position.txt`` (m)."""
 
     label: str
     xyz: tuple[float, float, float]
-    accuracy: tuple[float | None, float | None]
     record: Record
 
 
 def read_points(file: str, data: bytes) -> list[Point]:
-    """``label, X, Y, Z[, accuracy horizontal, accuracy vertical]`` per line, comma- or
-    whitespace-separated; a first line that is not numbers is a header."""
+    """``label, X, Y, Z`` per line, comma-separated, no header."""
     out: list[Point] = []
     seen: set[str] = set()
-    first = True
     for number, text in enumerate(decode(file, data).splitlines(), start=1):
         if not text.strip():
             continue
-        r = Record(file, number, tuple(_split(text.strip(), "," if "," in text else None)))
-        header, first = first and not _is_number(r.fields[1:2]), False
-        if header:
-            continue
-        r.expect((4, 6), "'label, X, Y, Z' or 'label, X, Y, Z, accuracy XY, accuracy Z'")
+        r = Record(file, number, tuple(_split(text.strip(), ",")))
+        r.expect((4,), "'label, X, Y, Z'")
         if r.key in seen:
             r.fail(f"point {r.key!r} given twice")
         seen.add(r.key)
         x, y, z = r.numbers(1, ("X", "Y", "Z"))
-        acc: tuple[float | None, float | None] = (None, None)
-        if len(r.fields) == 6:
-            h, v = r.numbers(4, ("accuracy XY", "accuracy Z"))
-            if not (h > 0 and v > 0):
-                r.fail(f"accuracies must be > 0, got {h}, {v}")
-            acc = (h, v)
-        out.append(Point(r.key, (x, y, z), acc, r))
+        out.append(Point(r.key, (x, y, z), r))
+    return out
+
+
+@dataclass(frozen=True)
+class Gcp:
+    """A GCP: its label (``*_measured_estimated_gcps_position.txt``) and its measured
+    coordinates (m; ``None`` when Pix4D writes them ``0 0 0``: the GCP has none), with the
+    line they were read from."""
+
+    label: str
+    xyz: tuple[float, float, float] | None
+    record: Record
+
+
+GCP_COLUMNS = ("gcp label", "gcp measured x", "gcp measured y", "gcp measured z")
+"""The columns of ``*_measured_estimated_gcps_position.txt`` that are read (by name, any
+case); the estimated position, weight and image count are not."""
+SAME_XYZ = 1e-6
+"""Largest difference [m] between a GCP's line of the measured file and its row of the
+measured/estimated file (Pix4D writes both from the same numbers)."""
+
+
+def read_gcps(both: tuple[str, bytes], measured: tuple[str, bytes] | None) -> list[Gcp]:
+    """The GCPs of ``*_measured_estimated_gcps_position.txt`` (``both``: the labels, in
+    order) joined line by line with ``*_measured_gcps_position.txt`` (``measured``: ``X  Y  Z``
+    per line, no label, no header, the same order), whose coordinates must be the measured
+    ones of the table."""
+    table = read_table(*both)
+    have = {c.lower() for c in table.columns}
+    missing = [c for c in GCP_COLUMNS if c not in have]
+    if missing:
+        raise FormatError(table.file, 1, f"missing column(s): {', '.join(missing)} (the "
+                          f"header has {', '.join(table.columns)})")
+    lines = read_xyz(*measured) if measured is not None else None
+    name = measured[0] if measured is not None else ""
+    if lines is not None and len(lines) > len(table.rows):
+        lines[len(table.rows)][1].fail(
+            f"{len(lines)} lines, but {table.file} names {len(table.rows)} GCPs (the measured "
+            "file has no labels: its lines are the GCPs of that file, in the same order)")
+    out: list[Gcp] = []
+    seen: set[str] = set()
+    for i, (r, v) in enumerate(table.rows):
+        label = v[GCP_COLUMNS[0]]
+        if label in seen:
+            r.fail(f"GCP {label!r} given twice")
+        seen.add(label)
+        xyz = Record(r.file, r.line, tuple(v[c] for c in GCP_COLUMNS[1:])).numbers(
+            0, ("GCP measured X", "GCP measured Y", "GCP measured Z"))
+        record = r
+        if lines is not None:
+            if i >= len(lines):
+                r.fail(f"GCP {label!r} has no line in {name} ({len(lines)} lines; "
+                       "it lists the GCPs of this file in the same order, without labels)")
+            xyz_line, record = lines[i]
+            if max(abs(a - b) for a, b in zip(xyz, xyz_line, strict=True)) > SAME_XYZ:
+                record.fail(f"X Y Z differ from the measured ones of GCP {label!r} "
+                            f"({r.file}:{r.line}): the lines are not in the same order")
+        out.append(Gcp(label, None if xyz == (0.0, 0.0, 0.0) else (xyz[0], xyz[1], xyz[2]),
+                       record))
+    return out
+
+
+def read_xyz(file: str, data: bytes) -> list[tuple[tuple[float, ...], Record]]:
+    """``X  Y  Z`` per line, whitespace-separated (``*_measured_gcps_position.txt``)."""
+    out = []
+    for r in records(file, data, ()):
+        r.expect((3,), "'X  Y  Z' (the GCPs' labels are in the measured/estimated file)")
+        out.append((r.numbers(0, ("X", "Y", "Z")), r))
     return out
 
 
@@ -230,21 +288,24 @@ def read_offset(file: str, data: bytes) -> tuple[float, float, float]:
 
 @dataclass
 class Measured:
-    """The image block of one image in a tie-point file: its points and their lines."""
+    """The image block of one image in a tie-point file: its points and their lines, and
+    the sensor size [mm] its image line gives (``_tp_bingo.txt``)."""
 
     image: str
     record: Record
     points: list[tuple[str, float, float, int]] = field(default_factory=list)
+    sensor: tuple[float, float] | None = None
 
 
-def read_tie_points(file: str, data: bytes, fields: tuple[int, ...]) -> list[Measured]:
-    """``*_tp_pix4d.txt`` (``fields`` 3 or 4: ``id x y [scale]``, pixels; the image line is
-    the image's name) or ``*_tp_bingo.txt`` (``fields`` 3: ``id x y``, mm; the image line is
-    ``name camera``): per image a name line, its points, then ``-99``."""
+def read_tie_points(file: str, data: bytes, bingo: bool) -> list[Measured]:
+    """``*_tp_pix4d.txt`` (``id x y [scale]``, pixels; the image line is the image's name)
+    or ``*_tp_bingo.txt`` (``bingo``: ``id x y``, mm; the image line is ``NAME H_<w>_<h>``,
+    the sensor's width and height in mm): per image its line, its points, then ``-99``."""
     out: list[Measured] = []
     names: set[str] = set()
     current: Measured | None = None
-    layout = "'id x y'" if fields == (3,) else "'id x y [scale]'"
+    fields = (3,) if bingo else (3, 4)
+    layout = "'id x y'" if bingo else "'id x y [scale]'"
     for number, text in enumerate(decode(file, data).splitlines(), start=1):
         line = text.strip()
         if not line or line.startswith("#"):
@@ -254,7 +315,7 @@ def read_tie_points(file: str, data: bytes, fields: tuple[int, ...]) -> list[Mea
             r = Record(file, number, tuple(words))
             if "\x00" in line:
                 r.fail("NUL byte in a text file")
-            current = Measured(" ".join(words) if fields != (3,) else r.key, r)
+            current = _bingo_image(r) if bingo else Measured(" ".join(words), r)
             if current.image in names:
                 r.fail(f"image {current.image!r} has a second block of points")
             names.add(current.image)
@@ -276,6 +337,17 @@ def read_tie_points(file: str, data: bytes, fields: tuple[int, ...]) -> list[Mea
     if not out:
         raise FormatError(file, None, "no images")
     return out
+
+
+def _bingo_image(r: Record) -> Measured:
+    """An image line of ``*_tp_bingo.txt``: ``NAME H_<width>_<height>`` (the name may hold
+    spaces; the sensor size in mm)."""
+    m = SENSOR_WORD.fullmatch(r.fields[-1])
+    if len(r.fields) < 2 or m is None:
+        r.fail(f"expected an image line 'NAME H_<width>_<height>' (the sensor in mm), got "
+               f"{' '.join(r.fields)!r}")
+    w, h = (_finite(r, v, "sensor size") for v in m.groups())
+    return Measured(" ".join(r.fields[:-1]), r, sensor=(w, h))
 
 
 def _refuse_point(file: str, number: int, words: list[str], fields: tuple[int, ...],

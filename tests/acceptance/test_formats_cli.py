@@ -48,16 +48,17 @@ def test_pix4d_import_stores_the_report_and_a_broken_folder_stores_nothing(
     import shutil
 
     pix4d = Path(shutil.copytree(FIXTURE.parent / "pix4d", tmp_path / "p4d"))
-    args = ("--crs", "2180", "--scale", "5000", "--sigma", "image=2", "--name", "farm")
-    tp = pix4d / "1_initial" / "params" / "farm_tp_pix4d.txt"
+    args = ("--crs", "2180", "--scale", "5000", "--sigma", "image=2", "--sigma",
+            "control=0.02,0.04", "--name", "farm")
+    tp = pix4d / "1_initial" / "params" / "farm_tp_bingo.txt"
     good = tp.read_text()
-    tp.write_text(good.replace("DSC_0102\n", "DSC_0999\n"))
+    tp.write_text(good.replace("DSC_0102 H_", "DSC_0999 H_"))
     r = atqc("import", str(pix4d), *args, url=db_url, check=False)
-    assert r.returncode == 1 and "farm_tp_pix4d.txt:6: image 'DSC_0999'" in r.stderr
+    assert r.returncode == 1 and "farm_tp_bingo.txt:7: image 'DSC_0999'" in r.stderr
     assert json.loads(atqc("blocks", "--json", url=db_url).stdout) == []
     tp.write_text(good)
     r = atqc("import", str(pix4d), *args, url=db_url)
-    assert "format: pix4d (detected)" in r.stderr and "9 image points" in r.stdout
+    assert "format: pix4d (detected)" in r.stderr and "13 image points" in r.stdout
     atqc("export", "farm", str(tmp_path / "out"), url=db_url)
     reported = (tmp_path / "out" / "report_photos.csv").read_text().splitlines()
     assert reported[0].startswith("photo,X0,Y0,Z0") and len(reported) == 4

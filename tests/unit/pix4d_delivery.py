@@ -1,15 +1,26 @@
 """A test-side Pix4D writer: an exchange block (one ``pix4d`` camera, image points in mm)
-written as a Pix4D project's ``params`` folder in the layouts ``docs/formats.md`` gives."""
+written as a Pix4D project's ``params`` folder in the layout of a real Pix4Dmapper delivery
+(phisan-chula/UAV_Research at 3dd0e0b, not committed: no licence; ``docs/formats.md``,
+Pix4D): the same headers, separators and conventions (``GCP_<label>`` in the tie points,
+``NAME H_<w>_<h>`` image lines, unlabelled measured GCPs, ``0 0 0`` for a GCP without
+coordinates). The numbers are written in full (``repr``), not rounded as Pix4D does, so that
+the block adjusts to the same result as its exchange form."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from qc.exchange.model import ANGLE_TO_RAD, BlockFile
 
-ACCURACY_GCP = (0.02, 0.03)
+ERROR_HEADER = ("imageName, cameraIndex, cameraName, X_opt, Y_opt, Z_opt, X_gps, Y_gps, Z_gps, "
+                "X_acc, Y_acc, Z_acc, Omega, Phi, Kappa, X_uncertainty, Y_uncertainty, "
+                "Z_uncertainty, Omega_uncertainty, Phi_uncertainty, Kappa_uncertainty, "
+                "inlierProb")
+GCP_HEADER = ("GCP label, GCP measured X, GCP measured Y, GCP measured Z, GCP estimated X, "
+              "GCP estimated Y, GCP estimated Z, GCP weight, GCP visible in # images")
 
 
 @dataclass(frozen=True)
@@ -20,8 +31,9 @@ class Extras:
     estimated_shift: tuple[float, float, float] = (0.004, -0.006, 0.009)
     offset: bool = True
     image_sizes: bool = True
-    stems: bool = False
-    """Write the tie-point file's image names without their extension."""
+    uncoordinated: tuple[tuple[str, tuple[float, float, float]], ...] = ()
+    """Tie points written as GCPs without measured coordinates (``0 0 0``, as Pix4D writes
+    a GCP it has none for), with their estimated positions."""
 
 
 def _r(v: float | None) -> str:
@@ -51,59 +63,89 @@ def write_pix4d(block: BlockFile, out: Path, project: str = "lot7",
         f"Px {_r(cam.principal_point[0] + w / 2)}", f"Py {_r(h / 2 - cam.principal_point[1])}",
         "#Symmetrical Lens Distortion Coeffs", f"K1 {_r(d['r1'])}", f"K2 {_r(d['r2'])}",
         f"K3 {_r(d['r3'])}", "#Tangential Lens Distortion Coeffs", f"T1 {_r(d['t1'])}",
-        f"T2 {_r(d['t2'])}", ""])
+        f"T2 {_r(d['t2'])}", "", ""])
     write("_calibrated_internal_camera_parameters.cam", [
-        f"#Focal Length (mm) assuming a sensor width of {w}", f"FOCAL {cam.principal_distance}"])
+        "camera_calibration_file 0",
+        f"#Focal Length (mm) assuming a sensor width of {_r(w)}x{_r(h)}mm",
+        f"#Image size {pixels[0]:.20f}x{pixels[1]:.20f} pixel",
+        f"FOCAL {_r(cam.principal_distance)}"])
     if extras.image_sizes:
         write("_calibrated_camera_parameters.txt", _image_sizes(block, pixels))
     k = ANGLE_TO_RAD[block.meta.angle_unit] * 180.0 / math.pi
+    eo = {p.photo: [_r(v) for v in (p.x0, p.y0, p.z0)] + [  # type: ignore[operator]
+        _r(a * k) for a in (p.omega, p.phi, p.kappa)] for p in block.photos}  # type: ignore[operator]
     write("_calibrated_external_camera_parameters.txt", ["imageName X Y Z Omega Phi Kappa"] + [
-        f"{p.photo} {_r(p.x0)} {_r(p.y0)} {_r(p.z0)} {_r(p.omega * k)} {_r(p.phi * k)} "  # type: ignore[operator]
-        f"{_r(p.kappa * k)}" for p in block.photos])  # type: ignore[operator]
-    gnss = {g.photo: g for g in block.gnss}
-    sigma = {g.kind: g for g in block.groups}
-    header = "imageName, X_gps, Y_gps, Z_gps, accuracy_XY, accuracy_Z, " + ", ".join(
-        f"sigma_{c}" for c in ("X", "Y", "Z", "Omega", "Phi", "Kappa"))
-    rows = []
-    for p in block.photos:
-        g = gnss[p.photo]
-        rows.append(", ".join([p.photo, _r(g.x), _r(g.y), _r(g.z),
-                               _r(g.sigma_x or sigma["gnss"].sigma),
-                               _r(g.sigma_z or sigma["gnss"].sigma), *map(_r, extras.eo_sigmas)]))
-    write("_calibrated_external_camera_parameters_error.txt", [header, *rows])
+        " ".join([photo, *v]) for photo, v in eo.items()])
+    write("_calibrated_external_camera_parameters_error.txt",
+          [ERROR_HEADER, *_errors(block, eo, extras, pixels)])
     write("_calibrated_images_position.txt",
-          [f"{p.photo},{_r(p.x0)},{_r(p.y0)},{_r(p.z0)}" for p in block.photos])
-    write("_tp_pix4d.txt", _tie_points(block, w, h, ps, extras.stems))
-    write("_measured_gcps_position.txt", [
-        f"{c.point},{_r(c.x)},{_r(c.y)},{_r(c.z)},"
-        f"{_r(c.sigma_x or sigma['control'].sigma_horizontal)},"
-        f"{_r(c.sigma_z or sigma['control'].sigma_vertical)}" for c in block.control])
-    s = extras.estimated_shift
-    write("_estimated_gcps_position.txt", [
-        f"{c.point},{_r(c.x + s[0])},{_r(c.y + s[1])},{_r(c.z + s[2])}"  # type: ignore[operator]
-        for c in block.control])
+          [",".join([photo, *v[:3]]) for photo, v in eo.items()])
+    gcps = {c.point for c in block.control} | {n for n, _ in extras.uncoordinated}
+    write("_tp_bingo.txt", _tie_points(block, w, h, gcps))
+    _write_gcps(block, extras, write)
     if extras.offset:
         p = block.photos[0]
-        write("_offset.xyz", [f"{round(p.x0 or 0)} {round(p.y0 or 0)} {round(p.z0 or 0)}"])
+        (params / f"{project}_offset.xyz").write_text(
+            f"{round(p.x0 or 0)}.000 {round(p.y0 or 0)}.000 {round(p.z0 or 0)}.000")
     return params
 
 
+def _errors(block: BlockFile, eo: dict[str, list[str]], extras: Extras,
+            pixels: tuple[int, int]) -> list[str]:
+    """The rows of ``_error.txt``: the adjusted EO, the GNSS centre and its X, Y, Z
+    accuracies, the EO's uncertainties."""
+    gnss = {g.photo: g for g in block.gnss}
+    default = {g.kind: g for g in block.groups}["gnss"].sigma
+    (cam,) = block.cameras
+    name = f"simulated_{cam.principal_distance:.1f}_{pixels[0]}x{pixels[1]} (RGB)(1)"
+    rows = []
+    for photo, v in eo.items():
+        g = gnss[photo]
+        acc = [_r(s if s is not None else default) for s in (g.sigma_x, g.sigma_y, g.sigma_z)]
+        rows.append(", ".join([photo, "0", name, *v[:3],
+                               _r(g.x), _r(g.y), _r(g.z), *acc, *v[3:],
+                               *map(_r, extras.eo_sigmas), "1.000000"]))
+    return rows
+
+
+def _write_gcps(block: BlockFile, extras: Extras,
+                write: Callable[[str, list[str]], None]) -> None:
+    """The measured (``X  Y  Z``, no labels), estimated (``label, X, Y, Z``) and
+    measured/estimated (header-named, the labels) GCP files, in one order."""
+    s = extras.estimated_shift
+    measured = [(c.point, (c.x, c.y, c.z), (c.x + s[0], c.y + s[1], c.z + s[2]))  # type: ignore[operator]
+                for c in block.control]
+    measured += [(n, (0.0, 0.0, 0.0), xyz) for n, xyz in extras.uncoordinated]
+    images: dict[str, int] = {}
+    for r in block.image_points:
+        images[r.point] = images.get(r.point, 0) + 1
+    write("_measured_gcps_position.txt",
+          ["  ".join(f"{v:.20f}" for v in m) for _, m, _ in measured])
+    write("_estimated_gcps_position.txt",
+          [", ".join([n, *(f"{v:.20f}" for v in e)]) for n, _, e in measured])
+    write("_measured_estimated_gcps_position.txt", [GCP_HEADER] + [
+        ", ".join([n, *(f"{v:.20f}" for v in (*m, *e)), f"{1.0:.20f}", str(images.get(n, 0))])
+        for n, m, e in measured])
+
+
 def _image_sizes(block: BlockFile, pixels: tuple[int, int]) -> list[str]:
-    lines = ["fileName imageWidth imageHeight", "camera matrix K [3x3]",
+    lines = ["fileName imageWidth imageHeight ", "camera matrix K [3x3]",
              "radial distortion [3x1]", "tangential distortion [2x1]", "camera position t [3x1]",
              "camera rotation R [3x3]", "camera model m = K [R|-Rt] X", ""]
     for p in block.photos:
         lines += [f"{p.photo} {pixels[0]} {pixels[1]}", "1 0 0", "0 1 0", "0 0 1", "0 0 0",
-                  "0 0", "0 0 0", "1 0 0", "0 1 0", "0 0 1", ""]
+                  "0 0", "0 0 0", "1 0 0", "0 1 0", "0 0 1"]
     return lines
 
 
-def _tie_points(block: BlockFile, w: float, h: float, ps: float, stems: bool) -> list[str]:
+def _tie_points(block: BlockFile, w: float, h: float, gcps: set[str]) -> list[str]:
+    """``_tp_bingo.txt``: per image ``NAME H_<w>_<h>`` (the name without its extension),
+    ``id x y`` in mm from the image centre, y up (a GCP's id ``GCP_<label>``), ``-99``."""
     by_photo: dict[str, list[str]] = {p.photo: [] for p in block.photos}
     for r in block.image_points:
-        col, row = (r.x_mm + w / 2) / ps, (h / 2 - r.y_mm) / ps
-        by_photo[r.photo].append(f"{r.point} {_r(col)} {_r(row)} 1")
+        name = f"GCP_{r.point}" if r.point in gcps else r.point
+        by_photo[r.photo].append(f"{name} {_r(r.x_mm)} {_r(r.y_mm)}")
     lines = []
     for photo, points in by_photo.items():
-        lines += [photo.rsplit(".", 1)[0] if stems else photo, *points, "-99"]
+        lines += [f"{photo.rsplit('.', 1)[0]} H_{w:.5f}_{h:.5f}", *points, "-99"]
     return lines

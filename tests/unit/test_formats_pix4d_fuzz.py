@@ -20,14 +20,16 @@ from tests.unit.test_formats_pix4d import FIXTURE, OPTIONS, PARAMS
 
 SUFFIXES = ("_pix4d_calibrated_internal_camera_parameters.cam",
             "_calibrated_external_camera_parameters.txt",
-            "_calibrated_external_camera_parameters_error.txt", "_tp_pix4d.txt",
-            "_measured_gcps_position.txt", "_estimated_gcps_position.txt",
-            "_calibrated_images_position.txt", "_offset.xyz", "_calibrated_camera_parameters.txt")
+            "_calibrated_external_camera_parameters_error.txt", "_tp_bingo.txt",
+            "_measured_gcps_position.txt", "_measured_estimated_gcps_position.txt",
+            "_estimated_gcps_position.txt", "_calibrated_images_position.txt", "_offset.xyz",
+            "_calibrated_camera_parameters.txt")
 FILES = tuple(f"{PARAMS}{s}" for s in SUFFIXES)
 TEXT = st.sampled_from(["", " ", "\n", "-99", "-99\n", "x", "1e400", "nan", "0", "-0.5", ",",
                         ", ", "K1", "F 0", "Pix4D camera calibration file 1\n", "#", "\t",
                         "\x00", "é", "DSC_0101", "DSC_0102.JPG", "gcp1", "2 ", "\r\n",
-                        "9" * 40, "imageName"])
+                        "9" * 40, "imageName", "GCP_gcp1", "GCP_", "H_23.4_15.6", "H_",
+                        "0  0  0", "0, 0, 0", "gcp2, ", "X_acc"])
 
 
 @st.composite

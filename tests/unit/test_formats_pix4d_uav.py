@@ -1,6 +1,7 @@
 """A simulated UAV block (RTK centres at 2.5 cm, a 35 mm-format camera with a real lens's
-Pix4D distortion) written as a Pix4D params folder: it imports, adjusts, reproduces the
-simulated truth, and adjusts to the same result as the same block in the exchange format."""
+Pix4D distortion) written as a Pix4D params folder in the real layout, one tie point written
+as a GCP without coordinates (``0 0 0``): it imports, adjusts, reproduces the simulated truth,
+and adjusts to the same result as the same block in the exchange format."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from solver.adjustment.result import AdjustmentResult
 from solver.block import Block
 from solver.simulation.simulate import SimulatedBlock, simulate
 from solver.simulation.uav import UAV_CAMERA, uav_design
-from tests.unit.pix4d_delivery import write_pix4d
+from tests.unit.pix4d_delivery import Extras, write_pix4d
 from tests.unit.test_formats_same_result import _same
 
 PIX4D_LENS = {"r1": -0.045, "r2": 0.011, "r3": -0.0012, "t1": 0.0006, "t2": -0.0004}
@@ -57,10 +58,24 @@ def solved(block: BlockFile) -> AdjustmentResult:
 
 
 def options_for(block: BlockFile) -> ImportOptions:
+    """The options of the block's import: its image and GCP sigmas (a Pix4D params folder
+    has no GCP accuracies)."""
     g = {x.kind: x for x in block.groups}
+    control = g["control"]
     return ImportOptions(name=block.meta.name, photo_scale=block.meta.photo_scale,
                          crs="local", gnss_model="none",
-                         sigmas=parse_sigmas([f"image={g['image'].sigma!r}"]))
+                         sigmas=parse_sigmas([f"image={g['image'].sigma!r}",
+                                              f"control={control.sigma_horizontal!r},"
+                                              f"{control.sigma_vertical!r}"]))
+
+
+def uncoordinated(sim: SimulatedBlock, block: BlockFile) -> tuple[str, tuple[float, ...]]:
+    """A tie point to write as a GCP without coordinates, with its true position as Pix4D's
+    estimated one."""
+    control = {c.point for c in block.control}
+    name = next(r.point for r in block.image_points if r.point not in control)
+    xyz = sim.truth.point_xyz[sim.block.point_ids.index(name)]
+    return name, tuple(float(v) for v in xyz)
 
 
 @pytest.fixture(scope="module")
@@ -72,12 +87,13 @@ def simulated() -> tuple[SimulatedBlock, BlockFile]:
 @pytest.fixture(scope="module")
 def results(simulated: tuple[SimulatedBlock, BlockFile], tmp_path_factory: pytest.TempPathFactory
             ) -> tuple[BlockFile, AdjustmentResult, AdjustmentResult]:
-    _, block = simulated
+    sim, block = simulated
     folder = tmp_path_factory.mktemp("exchange")
     write_block(block, folder)
     exchange = solved(read_block(folder))
     p4d = tmp_path_factory.mktemp("pix4d")
-    write_pix4d(block, p4d)
+    name, xyz = uncoordinated(sim, block)
+    write_pix4d(block, p4d, extras=Extras(uncoordinated=((name, (xyz[0], xyz[1], xyz[2])),)))
     pix4d_block, fmt = read_format(p4d, None, options_for(block))
     assert fmt == "pix4d"
     return pix4d_block, exchange, solved(pix4d_block)
@@ -86,7 +102,7 @@ def results(simulated: tuple[SimulatedBlock, BlockFile], tmp_path_factory: pytes
 def test_the_delivery_imports_with_the_lens_and_the_rtk_centres(
         simulated: tuple[SimulatedBlock, BlockFile],
         results: tuple[BlockFile, AdjustmentResult, AdjustmentResult]) -> None:
-    _, block = simulated
+    sim, block = simulated
     got = results[0]
     (cam,) = got.cameras
     assert cam.distortion == pytest.approx(PIX4D_LENS, rel=1e-15)
@@ -94,6 +110,10 @@ def test_the_delivery_imports_with_the_lens_and_the_rtk_centres(
     assert len(got.photos) == 24 and len(got.image_points) == len(block.image_points)
     assert {g.sigma_x for g in got.gnss} == {SIGMA_GNSS}
     assert got.report is not None and len(got.report.photos) == 24
+    assert got.control == block.control
+    name, xyz = uncoordinated(sim, block)  # a GCP of 0 0 0: a tie point, reported
+    assert name not in {c.point for c in got.control} and name in got.meta.description  # type: ignore[operator]
+    assert got.report.points[-1][:4] == (name, *xyz)
 
 
 def test_it_adjusts_to_the_simulated_truth(
