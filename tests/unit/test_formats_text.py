@@ -153,3 +153,30 @@ def test_presets_describe_files_without_file_tables(tmp_path: Path) -> None:
     spec.write_text(full)
     with pytest.raises(FormatError, match=r"geo\.txt is described in atqc-text\.toml too"):
         read(d, replace(ODM_OPTIONS, presets=presets[1:]))
+
+
+REAL_ODM = Path(__file__).resolve().parents[1] / "data" / "real" / "odm" / "bellus"
+BELLUS_SPEC = """[block]
+name = "bellus"
+photo_scale = 6000
+[[camera]]
+name = "camera"          # the dataset's images are not copied: a camera of the test's own
+principal_distance = 5.0
+format = [6.4, 4.8]
+pixel_size = 0.0016
+pixels = [4000, 3000]
+"""
+
+
+def test_odm_s_own_dataset_gcp_list_reads(tmp_path: Path) -> None:
+    """OpenDroneMap's odm_data_bellus ``gcp_list.txt`` (CC0; tests/data/real/odm): the
+    ``WGS84 UTM 17N`` header, no GCP names, a trailing space."""
+    d = Path(shutil.copytree(REAL_ODM, tmp_path / "bellus"))
+    (d / "atqc-text.toml").write_text(BELLUS_SPEC)
+    b = read(d, replace(ODM_OPTIONS, presets=(("odm-gcp", "gcp_list.txt"),)))
+    assert (b.meta.horizontal_epsg, b.meta.height_type) == (32617, "ellipsoidal")
+    assert [c.point for c in b.control] == ["gcp-1", "gcp-2", "gcp-3", "gcp-4"]
+    assert b.control[0].x == pytest.approx(441024.15704911412)
+    assert sorted(p.photo for p in b.photos) == sorted(
+        {"IMG_1356_RGB.jpg", "IMG_1346_RGB.jpg", *(r.photo for r in b.image_points)})
+    assert (b.image_points[0].x, b.image_points[0].y) == (2648.0, 2147.0)
