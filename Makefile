@@ -18,7 +18,6 @@ lint: setup
 	.venv/bin/ruff check qc solver reports tests benchmarks db
 	.venv/bin/mypy
 
-clean:
-	-.venv/bin/atqc db stop
+clean:  # the test clusters of the checkout; your archive (`atqc db status`) stays
 	-$(STOP_TEST_CLUSTER)
 	rm -rf .atqc

@@ -41,7 +41,7 @@ from solver.simulation.simulate import design_for_scale, simulate
 
 def database(name: str, rebuild: bool) -> tuple[str, bool]:
     """URL of database ``name`` and whether it must be built (new or ``rebuild``)."""
-    url = cluster.database_url()
+    url = cluster.database_url(create=True)
     with psycopg.connect(conninfo(url), autocommit=True) as admin:
         if rebuild:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")

@@ -36,7 +36,7 @@ from solver.simulation.simulate import design_for_scale, simulate
 
 
 def scratch_database() -> tuple[str, str]:
-    url = cluster.database_url()
+    url = cluster.database_url(create=True)
     name = f"atqc_bench_{uuid.uuid4().hex[:8]}"
     with psycopg.connect(conninfo(url), autocommit=True) as admin:
         admin.execute(f"CREATE DATABASE {name}")
@@ -98,7 +98,7 @@ def main() -> None:
                 else:
                     raise SystemExit(f"--formats: exchange or bingo, not {fmt!r}")
     finally:
-        with psycopg.connect(conninfo(cluster.database_url()), autocommit=True) as admin:
+        with psycopg.connect(conninfo(cluster.database_url(create=True)), autocommit=True) as admin:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
 
 

@@ -103,7 +103,7 @@ def main() -> None:
                 timed(fmt, url, lambda d=delivery, f=fmt, b=block: read_format(  # type: ignore[misc]
                     d, f, options_for(b, f))[0])
     finally:
-        with psycopg.connect(conninfo(cluster.database_url()), autocommit=True) as admin:
+        with psycopg.connect(conninfo(cluster.database_url(create=True)), autocommit=True) as admin:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
 
 

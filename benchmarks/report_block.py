@@ -37,7 +37,7 @@ from solver.simulation.simulate import design_for_scale, simulate
 
 
 def database(name: str, rebuild: bool) -> str:
-    server = cluster.database_url()
+    server = cluster.database_url(create=True)
     with psycopg.connect(conninfo(server), autocommit=True) as admin:
         if rebuild:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")

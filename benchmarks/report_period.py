@@ -63,7 +63,7 @@ def main() -> None:
     p.add_argument("--lang", default="en")
     p.add_argument("--repeat", type=int, default=3)
     a = p.parse_args()
-    url = url_with(cluster.database_url(), database=a.database)
+    url = url_with(cluster.database_url(create=True), database=a.database)
     migrate.upgrade(url)
     where = PeriodFilter(parse_period(a.period))
     best = None

@@ -55,7 +55,7 @@ def block_shape(photos: int) -> tuple[int, int]:
 
 
 def database(name: str, rebuild: bool) -> str:
-    server = cluster.database_url()
+    server = cluster.database_url(create=True)
     with psycopg.connect(conninfo(server), autocommit=True) as admin:
         if rebuild:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")

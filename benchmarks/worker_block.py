@@ -84,7 +84,7 @@ def main() -> None:
         print(f"load + write {t['load'] + t['write']:.2f} s")
         print("solver timings:", {k: round(v, 2) for k, v in qc.timings.items()})
     finally:
-        with psycopg.connect(conninfo(cluster.database_url()), autocommit=True) as admin:
+        with psycopg.connect(conninfo(cluster.database_url(create=True)), autocommit=True) as admin:
             admin.execute(f"DROP DATABASE IF EXISTS {name} WITH (FORCE)")
 
 

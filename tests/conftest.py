@@ -49,11 +49,11 @@ def server_url() -> str:
         return given
     top = ROOT / ".atqc"
     top.mkdir(mode=0o700, exist_ok=True)
-    if os.geteuid() == 0:  # the cluster runs as postgres: its group passes through, no one else
-        os.chown(top, 0, grp.getgrnam(cluster.SUPERUSER).gr_gid)
+    if os.geteuid() == 0:  # the cluster runs as atqc: its group passes through, no one else
+        os.chown(top, 0, grp.getgrnam(cluster.service_account()).gr_gid)
         top.chmod(0o710)
     c = cluster.locate(top / "test", fast=True)
-    url = cluster.start(c)
+    url = cluster.init(c)
     return _with_db(url, "postgres")
 
 

@@ -88,10 +88,15 @@ class DbStatus:
     revision: str | None
     head: str
     error: str | None = None
+    home: str | None = None
+    warnings: tuple[str, ...] = ()
 
 
 def db_status() -> DbStatus:
-    """Where the database is, whether it runs (can be reached) and its schema revision."""
+    """Where the database is, whether it runs (can be reached) and its schema revision; for
+    the private cluster its home, and warnings about the machine's own server."""
+    from qc.database.system_server import trust_warnings
+
     external = os.environ.get("ATQC_DATABASE_URL")
     if external:
         url = sqlalchemy_url(external)
@@ -100,14 +105,27 @@ def db_status() -> DbStatus:
         except DatabaseUnavailable as exc:
             return DbStatus(redacted(url), False, False, None, migrate.head(), str(exc))
     c = cluster.locate()
+    warnings = tuple(trust_warnings())
+    if not cluster.exists(c):
+        return DbStatus("", True, False, None, migrate.head(), "no archive here: `atqc db "
+                        "init` creates it", str(c.home), warnings)
     running = cluster.is_running(c)
     url = cluster.url_for(c) if running else ""
     revision = _revision(url) if running else None
     return DbStatus(url, True, running, revision, migrate.head(),
-                    None if running else "not running: `atqc db start` starts it")
+                    None if running else "not running: `atqc db start` starts it",
+                    str(c.home), warnings)
+
+
+def db_init() -> str:
+    """Make the private cluster in this user's home (when missing), start and migrate it."""
+    url = cluster.init()
+    migrate.upgrade(url)
+    return url
 
 
 def db_start() -> str:
+    """Start the existing private cluster and migrate it."""
     url = cluster.start()
     migrate.upgrade(url)
     return url

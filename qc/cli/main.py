@@ -56,14 +56,28 @@ def _version(value: bool) -> None:
 @app.callback()
 def main_options(show_version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True,
-        help="Print the version and exit")) -> None:
+        help="Print the version and exit"),
+        start: bool = typer.Option(False, "--start", help="Start this user's private "
+                                   "cluster when it is stopped")) -> None:
     """Quality control of aerial-triangulation blocks."""
+    if start:
+        from qc.database.cluster import START_ON_DEMAND
+
+        os.environ[START_ON_DEMAND] = "1"  # worker processes of a pool inherit it
+
+
+@db_app.command("init")
+@reports_errors
+def db_init() -> None:
+    """Make this user's private cluster (when missing), start and migrate it; prints its URL."""
+    out.print(actions.db_init(), highlight=False)
 
 
 @db_app.command("start")
 @reports_errors
 def db_start() -> None:
-    """Start (or reuse) the private cluster and migrate it; prints its URL."""
+    """Start this user's private cluster (made by `atqc db init`) and migrate it; prints its
+    URL."""
     out.print(actions.db_start(), highlight=False)
 
 
@@ -81,14 +95,17 @@ def db_stop() -> None:
 def db_status(as_json: bool = typer.Option(False, "--json")) -> None:
     """Where the database is, whether it runs, and its schema revision."""
     s = actions.db_status()
-    data = {"url": s.url, "private": s.private, "running": s.running, "revision": s.revision,
-            "head": s.head, "error": s.error}
+    data = {"url": s.url, "private": s.private, "home": s.home, "running": s.running,
+            "revision": s.revision, "head": s.head, "error": s.error,
+            "warnings": list(s.warnings)}
     if as_json:
         print_json(data)
-    else:
-        for k, v in data.items():
-            if v is not None:
-                out.print(f"{k:9} {v}", highlight=False, soft_wrap=True)
+        return
+    for k, v in data.items():
+        if v is not None and k != "warnings":
+            out.print(f"{k:9} {v}", highlight=False, soft_wrap=True)
+    for w in s.warnings:
+        warn(w)
 
 
 @db_app.command("upgrade")

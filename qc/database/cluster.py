@@ -1,22 +1,24 @@
 """A private PostgreSQL + PostGIS cluster, so a newcomer needs no database administration.
 
-Without ``ATQC_DATABASE_URL`` atqc starts (or reuses) a cluster under ``./.atqc/`` (or
-``$ATQC_HOME``) with the system's own ``initdb`` / ``pg_ctl``. The cluster belongs to the
-account that starts it and to no one else on the machine:
+Without ``ATQC_DATABASE_URL`` atqc uses one cluster per user, in its home: ``$ATQC_HOME``,
+else the XDG data folder (``$XDG_DATA_HOME/atqc``, ``~/.local/share/atqc``), whatever the
+current folder is. Only ``atqc db init`` creates it (with the system's own ``initdb`` /
+``pg_ctl``); a stopped cluster is started by ``atqc db start`` (or a verb given ``--start``),
+never silently. The cluster belongs to the account that starts it and to no one else:
 
 - no TCP listener (``listen_addresses = ''``): clients connect through the Unix socket in the
   data directory, which is 0700;
 - ``peer`` authentication: the kernel names the connecting OS account, and only the owning
-  account (and, when the cluster runs as ``postgres`` for root, those two) may log in, as the
+  account (and, when root runs it, the cluster's own system account) may log in, as the
   superuser or one of the atqc roles;
-- the home directory stays the invoking account's (0700, or 0710 with the ``postgres`` group
-  when root runs the cluster as that user), so nothing root writes there can be redirected
-  through a link another account planted; files in the data directory are written as its owner.
+- nothing atqc did not make is taken over: a home or data directory that is not the right
+  account's own, that others may write, or that holds symbolic links is refused, and the
+  configuration files are written as new files (``O_EXCL``) renamed into place.
 
-PostgreSQL refuses to run as root: as root the commands run as the ``postgres`` system user.
-When a parent of the home is not traversable by that user, the data directory lives in a
-fresh directory with an unpredictable name under ``/var/tmp`` (recorded in the home), and
-:func:`start` says where.
+PostgreSQL refuses to run as root: as root the cluster runs as a system account made for it,
+``atqc`` (not ``postgres``, which the machine's own server runs as). When a parent of the home
+is not traversable by that account, the data directory lives in a fresh directory with an
+unpredictable name under ``/var/tmp`` (recorded in the home), and :func:`init` says where.
 """
 
 from __future__ import annotations
@@ -35,10 +37,17 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from urllib.parse import quote
 
+from qc.database.owned import own_directory, read_own_file, write_own_file
 from qc.errors import ClusterError
 
 DATABASE = "atqc"
 SUPERUSER = "postgres"
+"""The cluster's superuser role (a database role; the OS account running it is
+:data:`SERVICE_ACCOUNT` when root starts it)."""
+SERVICE_ACCOUNT = "atqc"
+"""The system account a cluster runs as when root runs atqc."""
+START_ON_DEMAND = "ATQC_START"
+"""Set (to 1) by ``--start``: a verb may start a stopped cluster."""
 ROLES = (SUPERUSER, "atqc_admin", "atqc_worker", "atqc_reader", "atqc_gis")
 """The database roles the owning account may log in as."""
 PORT = 5432
@@ -115,10 +124,38 @@ def _traversable_by(path: Path, user: str) -> bool:
     return True
 
 
+def default_home() -> Path:
+    """``$ATQC_HOME``, else ``$XDG_DATA_HOME/atqc``, else ``~/.local/share/atqc``."""
+    given = os.environ.get("ATQC_HOME")
+    if given:
+        return Path(given)
+    data = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(data) / "atqc"
+
+
+def service_account() -> str:
+    """The system account clusters run as for root, made when missing."""
+    try:
+        pwd.getpwnam(SERVICE_ACCOUNT)
+    except KeyError:
+        made = subprocess.run(["useradd", "--system", "--user-group", "--no-create-home",
+                               "--home-dir", "/nonexistent", "--shell", "/usr/sbin/nologin",
+                               "--comment", "atqc private PostgreSQL clusters",
+                               SERVICE_ACCOUNT], capture_output=True, text=True)
+        if made.returncode != 0 and SERVICE_ACCOUNT not in _accounts():
+            raise ClusterError(f"cannot make the system account {SERVICE_ACCOUNT!r} the "
+                               f"cluster runs as: {made.stderr.strip()}") from None
+    return SERVICE_ACCOUNT
+
+
+def _accounts() -> set[str]:
+    return {p.pw_name for p in pwd.getpwall()}
+
+
 def locate(home: Path | None = None, fast: bool = False) -> Cluster:
-    """The cluster for ``home`` (default ``$ATQC_HOME`` or ``./.atqc``)."""
-    home = (home or Path(os.environ.get("ATQC_HOME", ".atqc"))).resolve()
-    run_as = SUPERUSER if os.geteuid() == 0 else None
+    """The cluster for ``home`` (default :func:`default_home`)."""
+    home = (home or default_home()).absolute()
+    run_as = service_account() if os.geteuid() == 0 else None
     data_dir = home / "pgdata"
     if run_as and not _traversable_by(home.parent, run_as):
         data_dir = _recorded_fallback(home, run_as) or data_dir
@@ -127,7 +164,7 @@ def locate(home: Path | None = None, fast: bool = False) -> Cluster:
 
 def _recorded_fallback(home: Path, run_as: str) -> Path | None:
     """The ``/var/tmp`` data directory recorded in ``home``, checked to be the cluster's."""
-    text = _read_own_file(home / FALLBACK_RECORD)
+    text = read_own_file(home / FALLBACK_RECORD)
     if text is None:
         return None
     parent = Path(text.strip())
@@ -135,8 +172,9 @@ def _recorded_fallback(home: Path, run_as: str) -> Path | None:
         st = os.lstat(parent)
     except FileNotFoundError:
         return None
+    owners = {pwd.getpwnam(a).pw_uid for a in (run_as, LEGACY_ACCOUNT) if a in _accounts()}
     if (parent.parent != Path("/var/tmp") or not stat.S_ISDIR(st.st_mode)
-            or st.st_uid != pwd.getpwnam(run_as).pw_uid or st.st_mode & 0o077):
+            or st.st_uid not in owners or st.st_mode & 0o077):
         raise ClusterError(f"{home / FALLBACK_RECORD} names {parent}, which is not a private "
                            "directory of this cluster: remove the record to start afresh")
     return parent / "pgdata"
@@ -152,34 +190,10 @@ def _current(cluster: Cluster) -> Cluster:
     return cluster
 
 
-def _read_own_file(path: Path) -> str | None:
-    """The text of a regular file of this account's (None when absent); never a link."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
-    except FileNotFoundError:
-        return None
-    except OSError as exc:
-        raise ClusterError(f"{path}: not a regular file of this account's ({exc.strerror})"
-                           ) from None
-    with os.fdopen(fd) as f:
-        st = os.fstat(f.fileno())
-        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.geteuid():
-            raise ClusterError(f"{path}: not a regular file of this account's")
-        return f.read()
-
-
-def _write_own_file(path: Path, text: str) -> None:
-    """Replace ``path`` atomically by a 0600 file (a link there is replaced, not followed)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _run(cluster: Cluster, args: list[str], check: bool = True,
          stdin: str | None = None) -> subprocess.CompletedProcess[str]:
-    """Run a PostgreSQL program (or ``tee``) as the cluster's owner."""
-    program = args[0] if args[0] in ("tee", "cat") else str(cluster.bindir / args[0])
+    """Run a PostgreSQL program (or ``sh`` / ``cat``) as the cluster's owner."""
+    program = args[0] if args[0] in ("sh", "cat") else str(cluster.bindir / args[0])
     cmd = [program, *args[1:]]
     if cluster.run_as:
         cmd = ["runuser", "-u", cluster.run_as, "--", *cmd]
@@ -190,24 +204,44 @@ def _run(cluster: Cluster, args: list[str], check: bool = True,
     return result
 
 
-def _write_as_owner(cluster: Cluster, path: Path, text: str, append: bool = False) -> None:
-    """Write a file of the data directory as the account that owns it."""
-    _run(cluster, ["tee", *(["-a"] if append else []), str(path)], stdin=text)
+# A new file (noclobber: O_EXCL, so never through a link), renamed over the old one.
+_NEW_FILE = ('set -C; umask 077; new="$1.atqc-new"; rm -f -- "$new"; '
+             'cat > "$new" && mv -f -- "$new" "$1"')
+
+
+def _write_as_owner(cluster: Cluster, path: Path, text: str) -> None:
+    """Write a file of the data directory as the account that owns it: a new file renamed
+    into place, so a link planted there is replaced, never followed."""
+    _run(cluster, ["sh", "-c", _NEW_FILE, "sh", str(path)], stdin=text)
+
+
+def _owner_uid(cluster: Cluster) -> int:
+    return pwd.getpwnam(cluster.run_as).pw_uid if cluster.run_as else os.geteuid()
+
+
+def _check_data_dir(cluster: Cluster) -> None:
+    """An existing data directory must be the cluster account's own, closed to others, and
+    hold no symbolic link."""
+    st = own_directory(cluster.data_dir, _owner_uid(cluster), "the cluster's data directory")
+    if st.st_mode & 0o077:
+        raise ClusterError(f"{cluster.data_dir}: the cluster's data directory is open to "
+                           f"other accounts (mode {st.st_mode & 0o777:o})")
+    with os.scandir(cluster.data_dir) as entries:
+        links = sorted(e.name for e in entries if e.is_symlink())
+    if links:
+        raise ClusterError(f"{cluster.data_dir}: the cluster's data directory holds symbolic "
+                           f"links ({', '.join(links[:5])}); atqc writes nothing through them")
 
 
 def _prepare_home(cluster: Cluster) -> None:
-    """The home: this account's, 0700 (0710 with the ``postgres`` group when the cluster's
-    account must reach the data directory in it)."""
+    """The home: this account's own, 0700 (0710 with the cluster account's group when that
+    account must reach the data directory in it); refused when it is not."""
     cluster.home.mkdir(parents=True, exist_ok=True, mode=0o700)
-    st = os.lstat(cluster.home)
-    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
-        raise ClusterError(f"{cluster.home} is not a directory")
+    st = own_directory(cluster.home, os.geteuid(), "the atqc home")
     gid, mode = os.getegid(), 0o700
     if cluster.run_as and not cluster.fallback:
         gid, mode = grp.getgrnam(cluster.run_as).gr_gid, 0o710
-    if st.st_uid != os.geteuid() or st.st_gid != gid:
-        if os.geteuid() != 0:
-            raise ClusterError(f"{cluster.home} belongs to another account")
+    if st.st_gid != gid:
         os.chown(cluster.home, os.geteuid(), gid, follow_symlinks=False)
     os.chmod(cluster.home, mode, follow_symlinks=False)
 
@@ -221,7 +255,7 @@ def _prepare_data_dir(cluster: Cluster) -> Cluster:
         cluster = replace(cluster, data_dir=parent / "pgdata")
     _prepare_home(cluster)
     if outside:
-        _write_own_file(cluster.home / FALLBACK_RECORD, f"{cluster.data_dir.parent}\n")
+        write_own_file(cluster.home / FALLBACK_RECORD, f"{cluster.data_dir.parent}\n")
         _chown_to(cluster, cluster.data_dir.parent)
         print(f"atqc: cluster data in {cluster.data_dir.parent} ({cluster.home} is not "
               f"traversable by {cluster.run_as})", file=sys.stderr)
@@ -249,8 +283,15 @@ def _initdb(cluster: Cluster) -> Cluster:
     cluster = _prepare_data_dir(cluster)
     _run(cluster, ["initdb", "-D", str(cluster.data_dir), "-U", SUPERUSER,
                    "--auth-local=peer", "--auth-host=reject", "-E", "UTF8", "--locale=C.UTF-8"])
-    _write_as_owner(cluster, cluster.data_dir / "postgresql.conf", INCLUDE, append=True)
+    _include_atqc_conf(cluster)
     return cluster
+
+
+def _include_atqc_conf(cluster: Cluster) -> None:
+    conf = cluster.data_dir / "postgresql.conf"
+    text = _run(cluster, ["cat", str(conf)]).stdout
+    if INCLUDE.strip() not in text:
+        _write_as_owner(cluster, conf, text + INCLUDE)
 
 
 def _configure(cluster: Cluster) -> None:
@@ -258,9 +299,7 @@ def _configure(cluster: Cluster) -> None:
 
     A cluster made by an older atqc (TCP, ``trust``) gets the same rules at its next start.
     """
-    conf = cluster.data_dir / "postgresql.conf"
-    if INCLUDE.strip() not in _run(cluster, ["cat", str(conf)]).stdout:
-        _write_as_owner(cluster, conf, INCLUDE, append=True)
+    _include_atqc_conf(cluster)
     # no TCP at all: the socket in the 0700 data directory is the only way in
     # jit off: the QC views are short OLAP queries that JIT compilation only slows down
     settings = ["listen_addresses = ''", f"port = {PORT}",
@@ -295,13 +334,55 @@ def running_port(cluster: Cluster) -> int | None:
     return PORT if is_running(cluster) else None
 
 
-def start(cluster: Cluster | None = None) -> str:
-    """Start (or reuse) the private cluster; returns its SQLAlchemy URL."""
+LEGACY_ACCOUNT = "postgres"
+"""The account older atqc versions ran root's clusters as."""
+
+
+def _adopt_legacy(cluster: Cluster) -> Cluster:
+    """A cluster an older atqc made as root, running as ``postgres``, handed to the service
+    account: in root's own home (checked before), no other account could have made it."""
+    try:
+        legacy = pwd.getpwnam(LEGACY_ACCOUNT)
+    except KeyError:
+        return cluster
+    st = os.lstat(cluster.data_dir)
+    if (not cluster.run_as or st.st_uid != legacy.pw_uid or stat.S_ISLNK(st.st_mode)
+            or st.st_mode & 0o077):
+        return cluster
+    old = replace(cluster, run_as=LEGACY_ACCOUNT)
+    if is_running(old):
+        _run(old, ["pg_ctl", "stop", "-w", "-m", "fast", "-D", str(cluster.data_dir)])
+    owner = pwd.getpwnam(cluster.run_as)
+    top = cluster.data_dir.parent if cluster.fallback else cluster.data_dir
+    for path in [top, *sorted(top.rglob("*"))]:
+        os.chown(path, owner.pw_uid, owner.pw_gid, follow_symlinks=False)
+    print(f"atqc: the cluster in {cluster.data_dir} now runs as {cluster.run_as}, not "
+          f"{LEGACY_ACCOUNT}", file=sys.stderr)
+    return cluster
+
+
+def exists(cluster: Cluster) -> bool:
+    """True when the cluster has been made (``atqc db init``)."""
+    return (_current(cluster).data_dir / "PG_VERSION").exists()
+
+
+def init(cluster: Cluster | None = None) -> str:
+    """Make the private cluster when it does not exist yet, and start it; returns its URL."""
     cluster = _current(cluster or locate())
-    if not (cluster.data_dir / "PG_VERSION").exists():
-        cluster = _initdb(cluster)
-    else:
-        _prepare_home(cluster)
+    if not exists(cluster):
+        _initdb(cluster)
+    return start(cluster)
+
+
+def start(cluster: Cluster | None = None) -> str:
+    """Start (or reuse) the existing private cluster; returns its SQLAlchemy URL."""
+    cluster = _current(cluster or locate())
+    if not exists(cluster):
+        raise ClusterError(f"no archive at {cluster.home}: create it with `atqc db init` "
+                           "(or set ATQC_HOME, or ATQC_DATABASE_URL for a server)")
+    _prepare_home(cluster)
+    cluster = _adopt_legacy(cluster)
+    _check_data_dir(cluster)
     if is_running(cluster) and not _socket(cluster).exists():
         # Started by an older atqc (TCP listener, trust rules): restart it configured as now.
         _run(cluster, ["pg_ctl", "stop", "-w", "-m", "fast", "-D", str(cluster.data_dir)])
@@ -361,9 +442,22 @@ def _ensure_database(cluster: Cluster) -> None:
             ) from exc
 
 
-def database_url() -> str:
-    """``ATQC_DATABASE_URL`` when set, else the private cluster's URL (started on demand)."""
+def database_url(create: bool = False) -> str:
+    """``ATQC_DATABASE_URL`` when set, else the running private cluster's URL. A stopped one
+    is started only with ``--start`` (``ATQC_START=1``) or ``create``; a missing one is made
+    only with ``create`` (benchmarks; users run ``atqc db init``)."""
     url = os.environ.get("ATQC_DATABASE_URL")
     if url:
         return url
-    return start()
+    cluster = _current(locate())
+    if create:
+        return init(cluster)
+    if not exists(cluster):
+        raise ClusterError(f"no archive at {cluster.home}: create it with `atqc db init` "
+                           "(or set ATQC_HOME, or ATQC_DATABASE_URL for a server)")
+    if not is_running(cluster):
+        if os.environ.get(START_ON_DEMAND) != "1":
+            raise ClusterError(f"the archive's database at {cluster.home} is stopped: start "
+                               "it with `atqc db start` (or give --start)")
+        return start(cluster)
+    return url_for(cluster)

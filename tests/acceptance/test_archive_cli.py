@@ -59,7 +59,9 @@ def test_private_cluster_starts_without_a_database_url(tmp_path: Path, sample_bl
     try:
         if os.geteuid() == 0:
             os.chown(squat, 65534, 65534)
-        url = atqc("db", "start", cwd=tmp_path).stdout.strip()
+        r = atqc("db", "start", cwd=tmp_path, check=False)
+        assert r.returncode == 1 and "`atqc db init`" in r.stderr  # only init makes one
+        url = atqc("db", "init", cwd=tmp_path).stdout.strip()
         assert url.startswith("postgresql+psycopg://")
         data = cluster.locate(home).data_dir
         assert data.exists() and data.parent != squat
@@ -67,7 +69,7 @@ def test_private_cluster_starts_without_a_database_url(tmp_path: Path, sample_bl
             assert c.execute("SHOW listen_addresses").fetchone() == ("",)
             rules = c.execute("SELECT auth_method FROM pg_hba_file_rules").fetchall()
         assert rules == [("peer",)]
-        if os.geteuid() == 0:  # /tmp is out of postgres's reach: a fresh private directory
+        if os.geteuid() == 0:  # /tmp is out of atqc's reach: a fresh private directory
             assert data.parent.parent == Path("/var/tmp")
             assert oct(data.parent.stat().st_mode & 0o777) == "0o700"
         status = json.loads(atqc("db", "status", "--json", cwd=tmp_path).stdout)
@@ -78,5 +80,9 @@ def test_private_cluster_starts_without_a_database_url(tmp_path: Path, sample_bl
         atqc("db", "stop", cwd=tmp_path, check=False)
         squat.rmdir()
     status = json.loads(atqc("db", "status", "--json", cwd=tmp_path).stdout)
-    assert not status["running"]
+    assert not status["running"] and status["home"] == str(home)
+    r = atqc("blocks", cwd=tmp_path, check=False)  # a stopped cluster is not started silently
+    assert r.returncode == 1 and "`atqc db start`" in r.stderr and "--start" in r.stderr
+    assert json.loads(atqc("--start", "blocks", "--json", cwd=tmp_path).stdout)[0]["photos"] == 10
+    atqc("db", "stop", cwd=tmp_path)
     shutil.rmtree(cluster.locate(tmp_path / "home" / ".atqc").data_dir.parent, ignore_errors=True)

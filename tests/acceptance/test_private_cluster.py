@@ -1,7 +1,9 @@
-"""The private cluster belongs to the account that started it: no other account gets in.
+"""The private cluster belongs to the account that started it: no other account gets in,
+and atqc takes over nothing it did not make.
 
-Run as root (as CI does): the cluster runs as ``postgres``; a second OS account, created by
-the test and removed after it, tries the socket, TCP and the files.
+Run as root (as CI does): the cluster runs as the system account ``atqc``; a second OS
+account, created by the test and removed after it, tries the socket, TCP and the files, and
+plants a home for root to take over.
 """
 
 from __future__ import annotations
@@ -19,34 +21,28 @@ import pytest
 
 from qc.database import cluster
 from qc.database.connection import conninfo
+from qc.errors import ClusterError
+from tests.acceptance.cli import atqc
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.acceptance
 
-needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="the cluster runs as postgres only "
+needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="the cluster runs as atqc only "
                                 "when the tests run as root")
 
 
 @pytest.fixture(scope="module")
-def private(tmp_path_factory: pytest.TempPathFactory) -> Iterator[cluster.Cluster]:
-    """A cluster in a home made by an older atqc: owned by postgres, a planted link in it."""
+def private() -> Iterator[cluster.Cluster]:
+    """A cluster of these tests' own, made by ``init`` and restarted by ``start``."""
     if os.geteuid() != 0:
-        pytest.skip("needs root (the cluster then runs as postgres)")
+        pytest.skip("needs root (the cluster then runs as atqc)")
     home = ROOT / ".atqc" / f"probe-{uuid.uuid4().hex[:8]}"
-    victim = tmp_path_factory.mktemp("victim") / "victim"
-    victim.write_text("precious\n")
-    home.mkdir(parents=True)
-    pg = pwd.getpwnam("postgres")
-    os.chown(home, pg.pw_uid, pg.pw_gid)
-    as_postgres("ln", "-sf", str(victim), str(home / "port"))
     c = cluster.locate(home, fast=True)
     try:
-        cluster.start(c)
-        # located again: where postgres cannot reach the checkout, the data went to /var/tmp
-        c = cluster.locate(home, fast=True)
+        cluster.init(c)
+        c = cluster.locate(home, fast=True)  # where the data went (/var/tmp when it fell back)
         assert cluster.stop(c)
         cluster.start(c)
-        assert victim.read_text() == "precious\n"
         yield c
     finally:
         cluster.stop(c)
@@ -55,9 +51,9 @@ def private(tmp_path_factory: pytest.TempPathFactory) -> Iterator[cluster.Cluste
         shutil.rmtree(data.parent, ignore_errors=True)  # under /var/tmp when it fell back
 
 
-def as_postgres(*cmd: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(["runuser", "-u", "postgres", "--", *cmd], capture_output=True,
-                          text=True)
+def as_service(*cmd: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["runuser", "-u", cluster.SERVICE_ACCOUNT, "--", *cmd],
+                          capture_output=True, text=True)
 
 
 @pytest.fixture(scope="module")
@@ -119,9 +115,9 @@ def test_the_cluster_listens_on_no_tcp_port_and_trusts_no_one(
 
 def test_root_writes_nothing_through_a_planted_link(private: cluster.Cluster) -> None:
     st = private.home.stat()
-    # 0710 lets postgres reach its data in the home; with the data under /var/tmp it needs none
+    # 0710 lets atqc reach its data in the home; with the data under /var/tmp it needs none
     assert st.st_uid == 0 and oct(st.st_mode & 0o777) == ("0o700" if private.fallback else "0o710")
-    planted = as_postgres("ln", "-sf", "/root/victim", str(private.home / "new-link"))
+    planted = as_service("ln", "-sf", "/root/victim", str(private.home / "new-link"))
     assert planted.returncode != 0 and "Permission denied" in planted.stderr
     assert not (private.home / "new-link").exists()
 
@@ -149,20 +145,20 @@ def test_only_this_account_and_the_clusters_are_mapped(private: cluster.Cluster)
     with psycopg.connect(conninfo(cluster.url_for(private, "postgres"))) as c:
         mapped = c.execute("SELECT DISTINCT sys_name FROM pg_ident_file_mappings").fetchall()
         roles = c.execute("SELECT DISTINCT pg_username FROM pg_ident_file_mappings").fetchall()
-    assert sorted(mapped) == [("postgres",), ("root",)]
+    assert sorted(mapped) == [(cluster.SERVICE_ACCOUNT,), ("root",)]
     assert {r for (r,) in roles} == set(cluster.ROLES)
 
 
 @needs_root
 def test_a_cluster_located_before_its_first_start_is_stopped_and_restarted(
         tmp_path: Path) -> None:
-    """Home out of postgres's reach (a 0700 parent): the data goes to /var/tmp, and the object
+    """Home out of atqc's reach (a 0700 parent): the data goes to /var/tmp, and the object
     located before the first start still stops and restarts that cluster, not a new one."""
     closed = tmp_path / "closed"
     closed.mkdir(mode=0o700)
     c = cluster.locate(closed / ".atqc", fast=True)
     try:
-        url = cluster.start(c)
+        url = cluster.init(c)
         where = cluster.locate(c.home).data_dir
         assert where.parent.parent == Path("/var/tmp") and not c.fallback
         assert cluster.is_running(c) and cluster.stop(c, mode="immediate")
@@ -171,3 +167,95 @@ def test_a_cluster_located_before_its_first_start_is_stopped_and_restarted(
     finally:
         cluster.stop(c)
         shutil.rmtree(cluster.locate(c.home).data_dir.parent, ignore_errors=True)
+
+
+def _victim(tmp_path: Path) -> Path:
+    """A file the cluster's account could write (and a takeover would)."""
+    victim = tmp_path / "victim"
+    victim.write_text("precious\n")
+    owner = pwd.getpwnam(cluster.SERVICE_ACCOUNT) if os.geteuid() == 0 else None
+    if owner is not None:
+        tmp_path.chmod(0o755)
+        os.chown(victim, owner.pw_uid, owner.pw_gid)
+    return victim
+
+
+def _planted_home(base: Path, victim: Path, account: str | None) -> Path:
+    """The layout of the probe: a 0777 ``pgdata`` with PG_VERSION, a postgresql.conf that
+    includes atqc.conf, and pg_hba.conf a link to ``victim``; made by ``account``."""
+    script = (f"mkdir -p {base}/.atqc/pgdata && chmod 777 {base}/.atqc/pgdata && "
+              f"cd {base}/.atqc/pgdata && echo 15 > PG_VERSION && "
+              "printf \"include_if_exists = 'atqc.conf'\\n\" > postgresql.conf && "
+              f"ln -s {victim} pg_hba.conf")
+    cmd = ["sh", "-c", script]
+    if account:
+        cmd = ["runuser", "-u", account, "--", *cmd]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return base / ".atqc"
+
+
+@pytest.fixture
+def shared_tmp() -> Iterator[Path]:
+    """A folder every account can reach (pytest's own is root's 0700)."""
+    import tempfile
+
+    path = Path(tempfile.mkdtemp(prefix="atqc-probe-", dir="/var/tmp"))
+    path.chmod(0o777)
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+@needs_root
+def test_a_home_planted_by_another_account_is_refused_and_nothing_is_written(
+        shared_tmp: Path, stranger: str) -> None:
+    victim = _victim(shared_tmp)
+    shared_tmp.chmod(0o777)
+    base = shared_tmp / "a"
+    base.mkdir(mode=0o777)
+    base.chmod(0o777)
+    home = _planted_home(base, victim, stranger)
+    before = {p: (p.lstat().st_uid, p.lstat().st_mode) for p in [home, *home.rglob("*")]}
+    for verb in ("start", "init"):
+        r = atqc("db", verb, cwd=base, env={"ATQC_HOME": str(home)}, check=False)
+        assert r.returncode == 1 and "atqc does not take over" in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+    assert victim.read_text() == "precious\n"
+    assert {p: (p.lstat().st_uid, p.lstat().st_mode) for p in [home, *home.rglob("*")]} == before
+    assert not (home / "pgdata" / "atqc.conf").exists()
+
+
+def test_a_home_open_to_others_or_holding_links_is_refused(tmp_path: Path) -> None:
+    victim = _victim(tmp_path)
+    open_home = tmp_path / "open"
+    open_home.mkdir()
+    open_home.chmod(0o777)
+    with pytest.raises(ClusterError, match="writable by other accounts"):
+        cluster.init(cluster.locate(open_home))
+    linked = tmp_path / "linked"
+    linked.symlink_to(open_home)
+    with pytest.raises(ClusterError, match="symbolic link"):
+        cluster.init(cluster.locate(linked))
+    own = tmp_path / "own"
+    own.mkdir(mode=0o700)
+    data = own / "pgdata"
+    data.mkdir(mode=0o700)
+    if os.geteuid() == 0:
+        owner = pwd.getpwnam(cluster.SERVICE_ACCOUNT)
+        os.chown(data, owner.pw_uid, owner.pw_gid)
+    (data / "PG_VERSION").write_text("15\n")
+    (data / "pg_hba.conf").symlink_to(victim)
+    with pytest.raises(ClusterError, match="holds symbolic links"):
+        cluster.start(cluster.locate(own))
+    assert victim.read_text() == "precious\n"
+
+
+def test_verbs_neither_make_nor_start_a_cluster(tmp_path: Path) -> None:
+    home = tmp_path / "nowhere"
+    env = {"ATQC_HOME": str(home), "ATQC_DATABASE_URL": ""}
+    r = atqc("blocks", env=env, check=False)
+    assert r.returncode == 1 and "create it with `atqc db init`" in r.stderr
+    assert not home.exists()
+    r = atqc("db", "start", env=env, check=False)
+    assert r.returncode == 1 and "`atqc db init`" in r.stderr and not home.exists()

@@ -67,7 +67,7 @@ def crashable() -> Iterator[tuple[cluster.Cluster, str]]:
     # durable commits (no fast mode): a crash must lose nothing that was committed
     c = cluster.locate(ROOT / ".atqc" / f"fault-{uuid.uuid4().hex[:8]}")
     try:
-        url = cluster.start(c)
+        url = cluster.init(c)
         migrate.upgrade(url)
         yield c, url
     finally:
