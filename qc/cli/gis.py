@@ -30,10 +30,14 @@ def gis_project(block: str = typer.Argument(None, help="Block name, name@version
     crs = f"EPSG:{written.crs_srid}" if written.crs_srid else "local frame"
     if as_json:
         print_json({"path": str(written.path), "crs": crs, "groups": list(written.groups),
-                    "layers": written.layers})
+                    "layers": written.layers, "service": written.service,
+                    "service_file": str(written.service_file)})
         return
     out.print(f"wrote {written.path}: {written.layers} layers in {len(written.groups)} "
-              f"group(s), project CRS {crs}", highlight=False, soft_wrap=True)
+              f"group(s), project CRS {crs}; it connects through the PostgreSQL service "
+              f"{written.service!r} of {written.service_file} (start QGIS with "
+              f"PGSERVICEFILE={written.service_file}, or copy the entry into "
+              "~/.pg_service.conf)", highlight=False, soft_wrap=True)
 
 
 @gis_app.command("crs")

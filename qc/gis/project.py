@@ -14,15 +14,26 @@ from qc.errors import AtqcError, DatabaseError
 from qc.gis.layers import LAYERS
 from qc.gis.qgis import LayerGroup, LayerSource, project_xml, write_qgz
 
+GIS_ROLE = "atqc_gis"
+"""The login role QGIS connects as: it reads the GIS layers and nothing else."""
+SECRETS = ("password", "passfile", "sslpassword", "sslkey", "sslcert", "sslcrl",
+           "sslcrldir")
+"""Connection parameters never written: passwords, passphrases, key and certificate paths
+(QGIS asks, or takes them from ~/.pgpass, the user's service file or its authentication
+database)."""
+
 
 @dataclass(frozen=True)
 class ProjectWritten:
-    """What ``atqc gis project`` wrote: the file, its CRS (0: a local frame) and layers."""
+    """What ``atqc gis project`` wrote: the file, its CRS (0: a local frame) and layers, the
+    PostgreSQL service file beside it and the service's name."""
 
     path: Path
     crs_srid: int
     groups: tuple[str, ...]
     layers: int
+    service_file: Path | None = None
+    service: str = ""
 
 
 @dataclass(frozen=True)
@@ -103,8 +114,27 @@ def write_project(ref: str | None, out: Path, url: str) -> ProjectWritten:
     groups = layer_groups(blocks, display, ref is None)
     crs = display if ref is None else blocks[0].srid
     title = f"atqc: {ref}" if ref else "atqc: archive"
-    connection = conninfo_to_dict(conninfo(url))
-    write_qgz(out, project_xml(title, crs, groups, {k: str(v) for k, v in connection.items()},
-                               styles))
+    service, service_file = write_service(out, url)
+    write_qgz(out, project_xml(title, crs, groups, {"service": service}, styles))
     return ProjectWritten(out, crs, tuple(g.name for g in groups),
-                          sum(len(g.layers) for g in groups))
+                          sum(len(g.layers) for g in groups), service_file, service)
+
+
+def service_entry(url: str) -> dict[str, str]:
+    """The connection of ``url`` as the GIS role, without any secret."""
+    connection = {k: str(v) for k, v in conninfo_to_dict(conninfo(url)).items()
+                  if k not in SECRETS}
+    return {**connection, "user": GIS_ROLE}
+
+
+def write_service(out: Path, url: str) -> tuple[str, Path]:
+    """Write ``pg_service.conf`` beside the project ``out`` with one service, ``atqc-<db>``:
+    the project names only the service (QGIS finds it with ``PGSERVICEFILE`` set to that
+    file, or in ``~/.pg_service.conf`` once the entry is copied there)."""
+    entry = service_entry(url)
+    name = f"atqc-{entry.get('dbname', 'atqc')}"
+    lines = [f"# written by atqc gis project for {out.name}: QGIS asks for any secret",
+             f"[{name}]", *(f"{k}={v}" for k, v in entry.items()), ""]
+    path = out.parent / "pg_service.conf"
+    path.write_text("\n".join(lines))
+    return name, path

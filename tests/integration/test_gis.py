@@ -312,7 +312,11 @@ def test_a_block_project_holds_every_layer_of_the_block(
         source = m.findtext("datasource") or ""
         assert f"srid={srid} " in source and f"({column})" in source
         assert source.endswith(f'sql="block_id" = {blocks[block]}')
-        assert "password" not in source
+        assert source.startswith(f"service='{written['service']}' ")
+        assert "password" not in source and "user=" not in source and "host=" not in source
+    service = Path(written["service_file"]).read_text()
+    assert f"[{written['service']}]" in service and "user=atqc_gis" in service
+    assert "password" not in service
 
 
 def test_the_archive_project_has_one_display_group_and_one_per_local_block(
@@ -331,8 +335,9 @@ def test_qgis_opens_every_layer_of_the_project(gis_archive: tuple[str, dict[str,
                                                tmp_path: Path, args: tuple[str, ...]) -> None:
     url, _ = gis_archive
     path = tmp_path / "p.qgz"
-    write_project(url, path, *args)
-    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "XDG_RUNTIME_DIR": str(tmp_path)}
+    written = write_project(url, path, *args)
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "XDG_RUNTIME_DIR": str(tmp_path),
+           "PGSERVICEFILE": written["service_file"]}
     done = subprocess.run([QGIS_PYTHON, "-c", QGIS_LOAD, str(path)], capture_output=True,
                           text=True, timeout=300, env=env)
     assert done.returncode == 0, done.stderr

@@ -57,3 +57,17 @@ def test_reliability_layers_get_class_and_w_test_rules(tmp_path: Path) -> None:
                   if m.findtext("layername") == "Photo footprints"]
     assert footprints[0].find("renderer-v2").get("type") == "singleSymbol"  # type: ignore[union-attr]
     assert not list(tmp_path.glob("*.partial"))
+
+
+def test_the_service_file_holds_no_secret_and_connects_as_the_gis_role(tmp_path: Path) -> None:
+    from qc.gis.project import write_service
+
+    url = ("postgresql://qc:s3cret@db.example:5433/atqc?sslmode=verify-full"
+           "&sslpassword=phrase&sslkey=/home/qc/.postgresql/qc.key&sslrootcert=/etc/ca.pem")
+    name, path = write_service(tmp_path / "p.qgz", url)
+    text = path.read_text()
+    assert name == "atqc-atqc" and path == tmp_path / "pg_service.conf"
+    assert "[atqc-atqc]" in text and "user=atqc_gis" in text and "host=db.example" in text
+    assert "sslmode=verify-full" in text and "sslrootcert=/etc/ca.pem" in text
+    for secret in ("s3cret", "phrase", "qc.key", "sslpassword", "sslkey", "password"):
+        assert secret not in text
