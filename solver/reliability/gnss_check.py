@@ -30,6 +30,12 @@ Per profile:
   ``sigma_D^2 = u^T C_dd u`` (u the unit baseline, C_dd the covariance of d_k+1 - d_k),
   flagged when ``|D_k| > 3 sigma_D`` (a gross error flags both pairs of its centre, a change
   of shift one pair; a distance is blind to offsets across the flight line).
+
+C is never formed: :mod:`solver.reliability.gnss_covariance` applies C^-1 by Woodbury with
+the sparse ``M = S / s0^2 + E^T Sigma_G^-1 E`` and gets diag(C^-1), the quadratic forms of
+the step alternatives and the neighbours' 3x3 blocks of C from selected inversions;
+:mod:`solver.reliability.gnss_gls` does the GLS and the w-tests from those in O(k) per
+round (k centres), so a profile of thousands of centres costs seconds, not hours.
 """
 
 from __future__ import annotations
@@ -38,6 +44,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from scipy import stats
 
 from solver.adjustment.adjust import adjust
@@ -46,6 +53,9 @@ from solver.block import Block, FloatArray, IntArray, ProfileModel
 from solver.config import AdjustmentConfig
 from solver.errors import BlockError, DatumDefectError
 from solver.geometry import rotation_matrix
+from solver.normals.factor import cholesky
+from solver.reliability.gnss_covariance import KeptOffsets, OffsetCovariance, SparseOffsets
+from solver.reliability.gnss_gls import MIN_DRIFT_CENTRES, SnoopModel, gls_fit, w_tests
 from solver.reliability.gnss_neighbours import (
     NEIGHBOUR_CRITICAL,
     NeighbourFinding,
@@ -54,14 +64,12 @@ from solver.reliability.gnss_neighbours import (
     vector_neighbours,
 )
 from solver.reliability.linearized import camera_factor, linearized_observations
-from solver.reliability.redundancy import factorize
+from solver.reliability.redundancy import reduced_camera_system
 
 W_CRITICAL = 3.29
 """Baarda's w-test, alpha0 = 0.1 % two-sided."""
 NEIGHBOUR_FACTOR = 3.0
 """The method's neighbour test: a distance difference above 3 sigma."""
-MIN_DRIFT_CENTRES = 4
-"""Fewer centres (or no exposure times) give a shift only: a drift would be fitted to noise."""
 
 
 @dataclass(frozen=True)
@@ -191,7 +199,7 @@ def check_gnss_profiles(block: Block, config: AdjustmentConfig | None = None,
         raise DatumDefectError(f"the adjustment without GNSS (the photo-only solution the "
                                f"centres are compared with) needs ground control: {exc}"
                                ) from exc
-    antenna, solve = _antenna_positions(block, res), _cofactor_solver(block, res)
+    antenna, system = _antenna_positions(block, res), _camera_system(block, res)
     g_local = res.frame.to_local(block.gnss.xyz)
     critical = float(stats.norm.ppf(1.0 - alpha / 2.0))
     checks, warnings = [], []
@@ -200,7 +208,7 @@ def check_gnss_profiles(block: Block, config: AdjustmentConfig | None = None,
         if len(rows) < 2:
             warnings.append(f"profile {prof.name}: {len(rows)} GNSS centre(s), not checked")
             continue
-        cov = _offset_covariance(block, res, rows, solve)
+        cov = _offset_covariance(block, res, rows, system)
         checks.append(_check_profile(block, p, rows, g_local[rows], antenna[rows], cov,
                                      critical, w_critical, neighbour_critical))
     return GnssCheckResult(tuple(checks), float(res.sigma0), alpha, tuple(warnings),
@@ -225,140 +233,52 @@ def _antenna_positions(block: Block, res: AdjustmentResult) -> FloatArray:
                                  lever)
 
 
-def _cofactor_solver(block: Block, res: AdjustmentResult) -> Any:
-    """The CHOLMOD factor of S (the reduced camera system of the photo-only run): called
-    with dense columns it applies S^-1."""
+def _camera_system(block: Block, res: AdjustmentResult) -> tuple[sp.spmatrix, Any]:
+    """S, the reduced camera system of the photo-only run (sparse, whole or its lower
+    triangle), and its CHOLMOD factor: the run's own when its last S was undamped."""
     factor = camera_factor(res.normal)
-    if factor is None:
-        factor = factorize(linearized_observations(res.normal, block))
-    return factor
+    if factor is not None:
+        return res.normal.factor.matrix, factor
+    s = reduced_camera_system(linearized_observations(res.normal, block))
+    return s, cholesky(s)
 
 
 def _offset_covariance(block: Block, res: AdjustmentResult, rows: IntArray,
-                       solve: Any) -> FloatArray:
-    """C = Sigma_G + s0^2 Q_XX (3k, 3k) of the offsets of GNSS ``rows``; the lever arm's
-    rotation is neglected (its attitude error moves the antenna by millimetres)."""
-    cols = (6 * block.gnss.photo[rows][:, None] + np.arange(3)).ravel()
-    n_cam = res.normal.layout.n_camera_side
-    unit = np.zeros((n_cam, len(cols)))
-    unit[cols, np.arange(len(cols))] = 1.0
-    q = np.asarray(solve(unit))[cols]
-    q = 0.5 * (q + q.T) * max(res.sigma0, 1.0) ** 2
-    return q + np.diag(block.gnss.sigma[rows].ravel() ** 2)
+                       system: tuple[sp.spmatrix, Any]) -> SparseOffsets:
+    """C = Sigma_G + s0^2 Q_XX of the offsets of GNSS ``rows``, never formed densely
+    (:mod:`solver.reliability.gnss_covariance`); the lever arm's rotation is neglected (its
+    attitude error moves the antenna by millimetres)."""
+    cols = 6 * block.gnss.photo[rows][:, None] + np.arange(3)
+    return SparseOffsets(system[0], system[1], max(res.sigma0, 1.0), cols,
+                         block.gnss.sigma[rows])
 
 
-def _rows3(positions: list[int]) -> IntArray:
-    """The 3 scalar rows of each centre position."""
-    return (3 * np.asarray(positions, dtype=np.int64)[:, None] + np.arange(3)).ravel()
-
-
-@dataclass(frozen=True)
-class _Model:
-    """The centres ``kept`` (positions in the profile), the positions where a new shift
-    starts (``steps``) and whether a drift is estimated."""
-
-    kept: tuple[int, ...]
-    steps: tuple[int, ...]
-    drift: bool
-
-    def design(self, times: FloatArray) -> FloatArray:
-        """H (3k, 3 + 3 drift + 3 per step): shift, drift (t - mean t), a shift per step."""
-        kept = np.asarray(self.kept)
-        eye = np.tile(np.eye(3), (len(kept), 1))
-        cols = [eye]
-        if self.drift:
-            t = times[kept]
-            cols.append(np.repeat(t - t.mean(), 3)[:, None] * eye)
-        cols += [np.repeat(kept >= k, 3)[:, None] * eye for k in self.steps]
-        return np.hstack(cols)
-
-
-@dataclass(frozen=True)
-class GlsFit:
-    """``theta`` and its ``cov`` (H^T C^-1 H)^-1, ``cie`` = C^-1 e, ``q`` = C^-1 Q_ee C^-1,
-    ``omega`` = e^T C^-1 e and the ``redundancy``."""
-
-    theta: FloatArray
-    cov: FloatArray
-    cie: FloatArray  # C^-1 e
-    q: FloatArray  # C^-1 Q_ee C^-1
-    omega: float
-    redundancy: int
-
-
-def gls_fit(d: FloatArray, c: FloatArray, h: FloatArray) -> GlsFit:
-    """Generalised least squares of d = H theta + e with Cov(e) = C."""
-    ci = np.asarray(np.linalg.inv(c), dtype=np.float64)
-    cov = np.asarray(np.linalg.inv(h.T @ ci @ h), dtype=np.float64)
-    theta = cov @ h.T @ ci @ d
-    cie = ci @ (d - h @ theta)
-    q = ci - ci @ h @ cov @ h.T @ ci
-    return GlsFit(theta, cov, cie, q, float((d - h @ theta) @ cie), len(d) - h.shape[1])
-
-
-def w_tests(fit: GlsFit, alternatives: FloatArray) -> FloatArray:
-    """Baarda's w of each alternative column c (the model extended by c times a bias):
-    w = c^T C^-1 e / sqrt(c^T C^-1 Q_ee C^-1 c)."""
-    num = alternatives.T @ fit.cie
-    den = np.einsum("ij,ik,kj->j", alternatives, fit.q, alternatives)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(den > 1e-12 * np.max(den, initial=1.0), num / np.sqrt(den), 0.0)
-
-
-def _alternatives(m: _Model, times: FloatArray, drift_ok: bool
-                  ) -> tuple[FloatArray, list[tuple[str, int, int]]]:
-    """Columns of the one-component alternatives: a blunder of one kept centre, a new shift
-    from a kept centre on (at least two kept centres on each side), a drift."""
-    kept = np.asarray(m.kept)
-    n = 3 * len(kept)
-    cols, what = [], []
-    for j, pos in enumerate(kept):
-        for a in range(3):
-            col = np.zeros(n)
-            col[3 * j + a] = 1.0
-            cols.append(col)
-            what.append(("gross", int(pos), a))
-    for j in range(2, len(kept) - 1):
-        if int(kept[j]) in m.steps:
-            continue
-        for a in range(3):
-            col = np.zeros(n)
-            col[3 * j + a :: 3] = 1.0
-            cols.append(col)
-            what.append(("split", int(kept[j]), a))
-    if drift_ok and not m.drift and len(kept) >= MIN_DRIFT_CENTRES:
-        t = times[kept] - times[kept].mean()
-        for a in range(3):
-            col = np.zeros(n)
-            col[a::3] = t
-            cols.append(col)
-            what.append(("drift", -1, a))
-    return np.array(cols).T, what
-
-
-def _snoop(d: FloatArray, c: FloatArray, times: FloatArray, drift_ok: bool,
-           w_critical: float = W_CRITICAL) -> tuple[_Model, list[tuple[str, int, int, float]]]:
+def _snoop(d: FloatArray, c: OffsetCovariance, times: FloatArray, drift_ok: bool,
+           w_critical: float = W_CRITICAL
+           ) -> tuple[SnoopModel, list[tuple[str, int, int, float]], KeptOffsets]:
     """Data snooping from the shift-only model over three alternatives: a blunder (its
     centre is left out), a change of the shift (a shift from there on is added), a drift
-    (added); the one with the largest |w| > ``w_critical`` is accepted, until none is left or the
-    model would have 3 or fewer redundant observations."""
-    model = _Model(tuple(range(len(times))), (), False)
+    (added); the one with the largest |w| > ``w_critical`` is accepted, until none is left or
+    the model would have 3 or fewer redundant observations. Returns the final model, what
+    was found (kind, position, component, w) and C restricted to the centres kept."""
+    model = SnoopModel(tuple(range(len(times))), (), False)
     found: list[tuple[str, int, int, float]] = []
+    kept = c.kept(np.ones(len(times), dtype=bool))
     while True:
-        idx = _rows3(list(model.kept))
-        h = model.design(times)
-        if len(idx) - h.shape[1] <= 3:
-            return model, found
-        fit = gls_fit(d[idx], c[np.ix_(idx, idx)], h)
-        cols, what = _alternatives(model, times, drift_ok)
-        w = w_tests(fit, cols)
+        if 3 * len(model.kept) - model.parameters <= 3:
+            return model, found, kept
+        fit = gls_fit(d, kept, model, times)
+        w, what = w_tests(fit, kept, model, times, drift_ok)
         best = int(np.argmax(np.abs(w)))
         if not abs(w[best]) > w_critical:
-            return model, found
+            return model, found, kept
         kind, pos, comp = what[best]
         found.append((kind, pos, comp, float(w[best])))
         if kind == "gross":
             model = replace(model, kept=tuple(k for k in model.kept if k != pos))
+            mask = np.zeros(len(times), dtype=bool)
+            mask[list(model.kept)] = True
+            kept = c.kept(mask)
         elif kind == "split":
             model = replace(model, steps=tuple(sorted((*model.steps, pos))))
         else:
@@ -369,23 +289,38 @@ def _test(value: FloatArray, cov: FloatArray, critical: float) -> ModelTest:
     return ModelTest(value, np.sqrt(np.diag(cov)), critical)
 
 
-def _neighbours(photos: IntArray, g: FloatArray, x: FloatArray, c: FloatArray
-                ) -> tuple[NeighbourDifference, ...]:
-    """The method's test of the distances between neighbouring centres."""
+def _neighbours(photos: IntArray, g: FloatArray, x: FloatArray, diag: FloatArray,
+                nxt: FloatArray) -> tuple[NeighbourDifference, ...]:
+    """The method's test of the distances between neighbouring centres: ``diag`` (k, 3, 3)
+    and ``nxt`` (k-1, 3, 3) the blocks C[j, j] and C[j, j+1] of the offsets' covariance."""
     tests = []
     for k in range(len(photos) - 1):
         bx = x[k + 1] - x[k]
         u = bx / np.linalg.norm(bx)
-        a, b = slice(3 * k, 3 * k + 3), slice(3 * k + 3, 3 * k + 6)
-        c_dd = c[a, a] + c[b, b] - c[a, b] - c[b, a]
+        c_dd = diag[k] + diag[k + 1] - nxt[k] - nxt[k].T
         diff = float(np.linalg.norm(g[k + 1] - g[k]) - np.linalg.norm(bx))
         tests.append(NeighbourDifference((int(photos[k]), int(photos[k + 1])), diff,
                                          float(np.sqrt(u @ c_dd @ u))))
     return tuple(tests)
 
 
+def _final_fits(flat: FloatArray, kept: KeptOffsets, model: SnoopModel, times: FloatArray,
+                drift_ok: bool, critical: float) -> tuple[Any, ModelTest, ModelTest | None]:
+    """The fit of the final model, its shift test and the drift test (of the model itself,
+    or of the model with a drift added when snooping did not add one)."""
+    chosen = gls_fit(flat, kept, model, times)
+    shift = _test(chosen.theta[:3], chosen.cov[:3, :3], critical)
+    drift = None
+    if model.drift:
+        drift = _test(chosen.theta[3:6], chosen.cov[3:6, 3:6], critical)
+    elif drift_ok and len(model.kept) >= MIN_DRIFT_CENTRES:
+        with_drift = gls_fit(flat, kept, replace(model, drift=True), times)
+        drift = _test(with_drift.theta[3:6], with_drift.cov[3:6, 3:6], critical)
+    return chosen, shift, drift
+
+
 def _check_profile(block: Block, p: int, rows: IntArray, g: FloatArray, x: FloatArray,
-                   c: FloatArray, critical: float, w_critical: float,
+                   c: OffsetCovariance, critical: float, w_critical: float,
                    neighbour_critical: float) -> ProfileCheck:
     photos = block.gnss.photo[rows]
     times = block.photo_time[photos]
@@ -393,21 +328,13 @@ def _check_profile(block: Block, p: int, rows: IntArray, g: FloatArray, x: Float
     flat = d.ravel()
     drift_ok = bool(np.all(np.isfinite(times)) and np.ptp(times) > 0
                     and len(rows) >= MIN_DRIFT_CENTRES)
-    model, found = _snoop(flat, c, times, drift_ok, w_critical)
-    idx = _rows3(list(model.kept))
-    dk, ck = flat[idx], c[np.ix_(idx, idx)]
-    chosen = gls_fit(dk, ck, model.design(times))
-    shift = _test(chosen.theta[:3], chosen.cov[:3, :3], critical)
-    drift = None
-    if model.drift:
-        drift = _test(chosen.theta[3:6], chosen.cov[3:6, 3:6], critical)
-    elif drift_ok and len(model.kept) >= MIN_DRIFT_CENTRES:
-        with_drift = gls_fit(dk, ck, replace(model, drift=True).design(times))
-        drift = _test(with_drift.theta[3:6], with_drift.cov[3:6, 3:6], critical)
+    model, found, kept = _snoop(flat, c, times, drift_ok, w_critical)
+    chosen, shift, drift = _final_fits(flat, kept, model, times, drift_ok, critical)
     recommended: ProfileModel = ("shift+drift" if model.drift or (drift and drift.significant)
                                  else "shift" if shift.significant or model.steps else "none")
     first = 6 if model.drift else 3
-    vectors = vector_neighbours(photos, d, c, neighbour_critical)
+    diag, nxt = c.bands()
+    vectors = vector_neighbours(photos, d, diag, nxt, neighbour_critical)
     gross = tuple(GrossError(int(photos[pos]), comp, w, d[pos].copy())
                   for kind, pos, comp, w in found if kind == "gross")
     splits = tuple(Split(int(photos[pos]), comp, w,
@@ -417,6 +344,6 @@ def _check_profile(block: Block, p: int, rows: IntArray, g: FloatArray, x: Float
                    for k in [model.steps.index(pos)])
     return ProfileCheck(
         p, block.profiles[p].name, block.profiles[p].model, photos, d, shift, drift, gross,
-        splits, _neighbours(photos, g, x, c),
+        splits, _neighbours(photos, g, x, diag, nxt),
         chosen.omega / chosen.redundancy if chosen.redundancy > 0 else None, recommended,
         vectors, classify(vectors))

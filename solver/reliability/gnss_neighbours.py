@@ -91,14 +91,14 @@ class NeighbourFinding:
     size: FloatArray
 
 
-def vector_neighbours(photos: IntArray, d: FloatArray, c: FloatArray,
+def vector_neighbours(photos: IntArray, d: FloatArray, diag: FloatArray, nxt: FloatArray,
                       critical: float = NEIGHBOUR_CRITICAL) -> tuple[VectorNeighbour, ...]:
     """The vector test of every neighbouring pair of a profile: ``photos`` in exposure order,
-    ``d`` (k, 3) their offsets G - X, ``c`` (3k, 3k) the offsets' covariance."""
+    ``d`` (k, 3) their offsets G - X; of the offsets' covariance C only the 3x3 blocks
+    ``diag`` C[j, j] (k, 3, 3) and ``nxt`` C[j, j+1] (k-1, 3, 3)."""
     tests = []
     for k in range(len(photos) - 1):
-        a, b = slice(3 * k, 3 * k + 3), slice(3 * k + 3, 3 * k + 6)
-        cov = c[a, a] + c[b, b] - c[a, b] - c[b, a]
+        cov = diag[k] + diag[k + 1] - nxt[k] - nxt[k].T
         tests.append(VectorNeighbour((int(photos[k]), int(photos[k + 1])), d[k + 1] - d[k],
                                      0.5 * (cov + cov.T), critical))
     return tuple(tests)

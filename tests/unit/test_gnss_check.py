@@ -11,13 +11,9 @@ import pytest
 
 from solver.block import Block
 from solver.errors import BlockError
-from solver.reliability.gnss_check import (
-    GnssCheckResult,
-    ProfileCheck,
-    check_gnss_profiles,
-    gls_fit,
-    w_tests,
-)
+from solver.reliability.gnss_check import GnssCheckResult, ProfileCheck, check_gnss_profiles
+from solver.reliability.gnss_covariance import DenseOffsets, band_blocks
+from solver.reliability.gnss_gls import SnoopModel, gls_fit, w_tests
 from solver.simulation.simulate import Blunder, ProfileBreak, design_for_scale, simulate
 
 HEIGHT_OFFSET = 0.3  # m, profile S03
@@ -36,23 +32,27 @@ def test_gls_fit_and_w_tests_equal_whitened_least_squares_with_a_bias_parameter(
     k = 9
     c = _spd(rng, 3 * k)
     t = np.arange(k, dtype=float) * 3.0
-    eye = np.tile(np.eye(3), (k, 1))
-    h = np.hstack([eye, np.repeat(t - t.mean(), 3)[:, None] * eye])
+    model = SnoopModel(tuple(range(k)), (5,), True)
+    h = model.design(t)
     d = rng.normal(size=3 * k)
-    fit = gls_fit(d, c, h)
+    kept = DenseOffsets(c).kept(np.ones(k, dtype=bool))
+    fit = gls_fit(d, kept, model, t)
     whiten = np.linalg.inv(np.linalg.cholesky(c))
     theta, *_ = np.linalg.lstsq(whiten @ h, whiten @ d, rcond=None)
     np.testing.assert_allclose(fit.theta, theta, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(fit.cov, np.linalg.inv((whiten @ h).T @ (whiten @ h)), rtol=1e-10)
-    alternatives = np.zeros((3 * k, 3))
-    alternatives[7, 0] = 1.0  # a blunder in one component
-    alternatives[15::3, 1] = 1.0  # a new shift in Y from the 6th centre on
-    alternatives[2, 2], alternatives[5, 2] = 1.0, -0.5
-    for j, w in enumerate(w_tests(fit, alternatives)):
-        a = whiten @ np.column_stack([h, alternatives[:, j]])
+    w, what = w_tests(fit, kept, model, t, drift_ok=True)
+    for value, (kind, pos, comp) in zip(w, what, strict=True):
+        col = np.zeros(3 * k)
+        if kind == "gross":
+            col[3 * pos + comp] = 1.0  # a blunder in one component
+        else:
+            col[3 * pos + comp :: 3] = 1.0  # a new shift from centre pos on
+        a = whiten @ np.column_stack([h, col])
         x, *_ = np.linalg.lstsq(a, whiten @ d, rcond=None)
         sigma = np.sqrt(np.linalg.inv(a.T @ a)[-1, -1])
-        assert w == pytest.approx(x[-1] / sigma, rel=1e-9)
+        assert value == pytest.approx(x[-1] / sigma, rel=1e-9)
+    assert {kind for kind, _, _ in what} == {"gross", "split"}  # the drift is in the model
 
 
 def simulated_block() -> tuple[Block, int]:
@@ -145,7 +145,7 @@ def test_the_distance_difference_and_its_sigma_by_hand() -> None:
     g = np.array([[0.0, 0.0, 1000.0], [1200.3, 0.4, 1000.0]])
     x = np.array([[0.0, 0.0, 1000.0], [1200.0, 0.0, 1000.0]])
     c = np.diag([0.01, 0.02, 0.03, 0.04, 0.05, 0.06])
-    (n,) = _neighbours(np.array([3, 4]), g, x, c)
+    (n,) = _neighbours(np.array([3, 4]), g, x, *band_blocks(c))
     assert n.photos == (3, 4)
     assert n.difference == pytest.approx(np.hypot(1200.3, 0.4) - 1200.0, rel=1e-12)
     assert n.sigma == pytest.approx(np.sqrt(0.01 + 0.04), rel=1e-12)  # along X only

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from solver.reliability.gnss_covariance import DenseOffsets, band_blocks
 from solver.reliability.gnss_neighbours import VectorNeighbour, classify, vector_neighbours
 
 
@@ -20,7 +21,7 @@ def test_vector_difference_and_covariance_by_hand() -> None:
     k = 5
     c = _spd(rng, 3 * k)
     d = rng.normal(scale=0.05, size=(k, 3))
-    tests = vector_neighbours(np.arange(10, 10 + k), d, c, critical=3.0)
+    tests = vector_neighbours(np.arange(10, 10 + k), d, *band_blocks(c), critical=3.0)
     assert [t.photos for t in tests] == [(10 + j, 11 + j) for j in range(k - 1)]
     for j, t in enumerate(tests):
         # D = d_j+1 - d_j = B d with B = [-I, I] on the two centres: Cov D = B C B^T
@@ -39,7 +40,7 @@ def test_vector_difference_and_covariance_by_hand() -> None:
 
 def _profile(offsets: np.ndarray, sigma: float = 0.05) -> tuple[VectorNeighbour, ...]:
     k = len(offsets)
-    return vector_neighbours(np.arange(k), offsets, np.eye(3 * k) * sigma**2)
+    return vector_neighbours(np.arange(k), offsets, *band_blocks(np.eye(3 * k) * sigma**2))
 
 
 def test_two_flags_of_opposite_sign_are_a_gross_error_of_the_centre_between() -> None:
@@ -82,14 +83,16 @@ def test_clean_profiles_raise_no_more_flags_than_alpha_predicts() -> None:
     k, n_profiles = 12, 300
     base = _spd(rng, 3 * k)
     chol = np.linalg.cholesky(base)
+    offsets = DenseOffsets(base)
+    bands = band_blocks(base)
     times = np.arange(k, dtype=float) * 4.0
     flags = pairs = snooped = 0
     for _ in range(n_profiles):
         d = (chol @ rng.normal(size=3 * k)).reshape(k, 3)
-        tests = vector_neighbours(np.arange(k), d, base, critical=3.0)
+        tests = vector_neighbours(np.arange(k), d, *bands, critical=3.0)
         flags += sum(t.flagged for t in tests)
         pairs += len(tests)
-        _, found = _snoop(d.ravel(), base, times, drift_ok=True)
+        _, found, _ = _snoop(d.ravel(), offsets, times, drift_ok=True)
         snooped += len(found)
     per_pair = 1.0 - (1.0 - 2.0 * stats.norm.sf(3.0)) ** 3  # at most, for correlated w
     assert flags <= pairs * per_pair + 4.0 * np.sqrt(pairs * per_pair)
