@@ -74,7 +74,7 @@ def build(url: str, strips: int, photos_per_strip: int, analyze: bool) -> None:
           f"QC run {time.perf_counter() - t:.1f} s", flush=True)
     out = outcome(block, qc, {})
     with connect(url) as conn:
-        store(conn, claim.run_id, ids, out)
+        store(conn, claim, ids, out)
         queue.succeed(conn, claim, solver_version(), out.summary, {})
     if analyze:
         with psycopg.connect(conninfo(url), autocommit=True) as conn:

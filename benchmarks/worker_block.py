@@ -68,7 +68,7 @@ def main() -> None:
         t4 = time.perf_counter()
         out = outcome(block, qc, {})
         with connect(url) as conn:
-            counts = store(conn, claim.run_id, ids, out)
+            counts = store(conn, claim, ids, out)
             queue.succeed(conn, claim, solver_version(), out.summary, {})
         t5 = time.perf_counter()
         t = {"queue": t1 - t0, "claim": t2 - t1, "load": t3 - t2, "solve": t4 - t3,

@@ -160,7 +160,7 @@ def process(url: str, claim: queue.Claim, progress: Progress) -> None:
     timings: dict[str, Any] = {"load": t1 - t0, "solve": t2 - t1}
     out = outcome(block, qc, timings, gnss)
     def write(conn: psycopg.Connection) -> bool:
-        store(conn, claim.run_id, ids, out)
+        store(conn, claim, ids, out)
         timings["write"] = time.perf_counter() - t2
         return queue.succeed(conn, claim, solver_version(), out.summary, timings)
 

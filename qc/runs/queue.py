@@ -6,6 +6,10 @@ lease expired is claimed again by any worker, and ``attempts`` counts the claims
 worker are conditioned on (worker, attempt), so a worker that lost its lease can neither
 renew it nor finish the run. A failed attempt is queued again after a back-off
 (``not_before``); admins cancel and requeue runs.
+
+Results are written in one transaction that first asserts the claim (:func:`assert_claim`)
+and ends by marking the run succeeded (:func:`succeed`); the database refuses result rows and
+the run's partition in any other transaction, and a claim clears what earlier attempts left.
 """
 
 from __future__ import annotations
@@ -71,6 +75,14 @@ def heartbeat(conn: psycopg.Connection, c: Claim, lease_seconds: float,
     return row is not None and row[0] is not None
 
 
+def assert_claim(conn: psycopg.Connection, c: Claim) -> bool:
+    """Assert the claim in the caller's transaction, before it writes the run's results
+    (which it must end with :func:`succeed`); clears leftovers of earlier attempts. False
+    when the claim was lost."""
+    row = conn.execute(sql("queue/assert_claim.sql"), _claimed(c)).fetchone()
+    return row is not None and row[0] is not None
+
+
 def succeed(conn: psycopg.Connection, c: Claim, solver_version: str,
             summary: dict[str, Any], timings: dict[str, Any]) -> bool:
     """Mark the run succeeded (in the results' transaction); False when the lease was lost."""
@@ -133,4 +145,6 @@ def run(conn: psycopg.Connection, run_id: int) -> dict[str, Any]:
         row = cur.execute(sql("queue/run.sql"), {"run_id": run_id}).fetchone()
     if row is None:
         raise NotFoundError(f"no run {run_id}")
-    return dict(row)
+    run = dict(row)
+    run.pop("results_xact", None)  # the queue's bookkeeping (the transaction of the results)
+    return run

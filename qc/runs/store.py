@@ -3,7 +3,9 @@
 The rows come from the typed QC result (:class:`QualityControlResult`); the JSON summary is
 stored with the run by the queue, for output only. Rows are bulk-loaded with binary COPY; the
 per-observation rows go into a partition of their own (``run_observation_r<run id>``) that is
-attached after the load.
+attached after the load. The transaction first asserts the run's claim (the database refuses
+result rows and the partition in any other transaction, and clears leftovers of earlier
+attempts).
 """
 
 from __future__ import annotations
@@ -26,7 +28,10 @@ from qc.database.bulk import (
     point_column,
 )
 from qc.database.connection import sql
+from qc.runs import queue
+from qc.runs.queue import Claim
 from qc.runs.summary import UNIT, num
+from qc.runs.worker import LeaseLost
 from solver.adjustment.result import AdjustmentResult, IterationRecord
 from solver.reliability.gnss_stage import GnssStage
 from solver.reliability.quality import QualityControlResult
@@ -82,8 +87,13 @@ class RunOutcome:
         return self.qc.observations
 
 
-def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> dict[str, int]:
-    """Insert all results of run ``run_id``; returns the number of rows per table."""
+def store(conn: psycopg.Connection, claim: Claim, ids: BlockIds, out: RunOutcome
+          ) -> dict[str, int]:
+    """Insert all results of the claimed run; returns the number of rows per table.
+
+    The claim is asserted first in the caller's transaction, which must then mark the run
+    succeeded (:func:`queue.succeed`); :class:`LeaseLost` when the claim is not held."""
+    run_id = _assert_claim(conn, claim)
     counts = {
         "run_photo": _photos(conn, run_id, ids, out),
         "run_point": _points(conn, run_id, ids, out),
@@ -96,6 +106,14 @@ def store(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome)
         "run_observation": _observations(conn, run_id, ids, out),
     }
     return counts
+
+
+def _assert_claim(conn: psycopg.Connection, claim: Claim) -> int:
+    """Assert ``claim`` in the transaction (clearing leftovers of earlier attempts); its run
+    id."""
+    if not queue.assert_claim(conn, claim):
+        raise LeaseLost(f"run {claim.run_id}: lease lost before the results were written")
+    return claim.run_id
 
 
 def _observations(conn: psycopg.Connection, run_id: int, ids: BlockIds, out: RunOutcome) -> int:

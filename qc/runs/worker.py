@@ -6,6 +6,7 @@ for good (the block cannot be adjusted as configured); any other error fails the
 the run is queued again, after a back-off that doubles with each attempt, until its attempts
 are used up. A lost database connection is retried with back-off, also when the results of a
 run are being written. SIGTERM (or SIGINT) gives the current run back to the queue and stops.
+The results are written under the claim (the database refuses them from anyone else).
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ class Progress:
 
 
 Process = Callable[[str, Claim, Progress], None]
-"""Adjusts a claimed run and stores its results (calling :func:`queue.succeed` in the
-results' transaction): ``process(url, claim, progress)``."""
+"""Adjusts a claimed run and stores its results (asserting the claim first,
+:func:`queue.assert_claim`, and calling :func:`queue.succeed` in the results' transaction):
+``process(url, claim, progress)``."""
 
 
 @dataclass

@@ -78,6 +78,10 @@ class AdjustmentRun(Base):
     timings: Mapped[dict[str, Any] | None] = mapped_column(JSONB)
     not_before: Mapped[dt.datetime | None] = mapped_column(TIMESTAMP(timezone=True))
     """A re-queued attempt is not claimed before this (back-off after a failure)."""
+    results_xact: Mapped[int | None] = mapped_column(BigInteger)
+    """The transaction that asserted the claim to write the results (``atqc.assert_claim``):
+    result rows and the run's partition are refused in any other, and it must mark the run
+    succeeded (revision 0016)."""
 
 
 class RunGroup(Base):

@@ -64,7 +64,9 @@ def test_a_worker_claims_and_writes_results(db_url: str, archived: tuple[int, in
     with as_role(db_url, "atqc_worker") as c:
         claim = queue.claim(c, "w1", 30)
         assert claim is not None and claim.run_id == run_id
-        c.execute("INSERT INTO atqc.run_parameter (run_id, name, kind, value) "
-                  "VALUES (%s, 'ap[c].b1', 'ap', 0.5)", (run_id,))
         assert queue.heartbeat(c, claim, 30, {"phase": "adjusting"})
-        assert queue.succeed(c, claim, "test", {}, {})
+        with c.transaction():  # results are written in the claim's own transaction only
+            assert queue.assert_claim(c, claim)
+            c.execute("INSERT INTO atqc.run_parameter (run_id, name, kind, value) "
+                      "VALUES (%s, 'ap[c].b1', 'ap', 0.5)", (run_id,))
+            assert queue.succeed(c, claim, "test", {}, {})
