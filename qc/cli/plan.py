@@ -117,14 +117,18 @@ def plan(
                                        "(default: the first meeting the target, else base)"),
     seed: int = typer.Option(0, help="Seed of the simulated block"),
 ) -> None:
-    """Lay out strips, photos and GCPs over an area and predict each variant's reliability."""
+    """Lay out strips, photos and GCPs over an area and predict each variant's reliability.
+
+    The plan is sized first and refused beyond the ATQC_MAX_PLAN_* bounds (docs/plan.md)."""
     from qc.plan.inputs import plan_summary, read_options
+    from qc.plan.limits import check_plan
     from solver.errors import ConfigError, SolverError
     from solver.plan.predict import predict_plan
 
     opts = read_options(options)
     pa, notes = _area(area, crs, scale, camera, opts, options)
     try:
+        check_plan(pa, opts)
         predictions, sigmas = predict_plan(pa, opts)
     except ConfigError as exc:
         raise FormatError(str(options or "plan options"), None, str(exc)) from None

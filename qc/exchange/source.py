@@ -15,6 +15,7 @@ import difflib
 import os
 import stat
 import zipfile
+import zlib
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -22,6 +23,11 @@ from qc.errors import FormatError
 from qc.exchange.metadata import TOML
 
 DEFAULT_MAX_FILE_MB = 1024
+CHUNK = 2**20
+"""Zip members are inflated this many bytes at a time, counted against the bound."""
+ZIP_ERRORS = (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError,
+              ValueError, OSError)
+"""What :mod:`zipfile` raises for a corrupt, truncated, encrypted or unsupported member."""
 
 
 def max_file_bytes() -> int:
@@ -35,6 +41,60 @@ def max_file_bytes() -> int:
     return mb * 2**20
 
 
+def too_big(where: str, limit: int) -> FormatError:
+    """The refusal of a file over the bound, with the variable that raises it."""
+    return FormatError(where, None, f"is larger than {limit / 2**20:g} MiB, the bound of one "
+                       "file: set ATQC_MAX_FILE_MB to raise it")
+
+
+def read_regular(path: Path, where: str, limit: int, not_regular: str) -> bytes:
+    """The bytes of regular file ``path`` (no link followed), at most ``limit``: its size is
+    checked on the opened file (``fstat``) before anything is read, and the bytes read are
+    counted too (a file that grows while read). ``where`` names it in a refusal."""
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise FormatError(where, None, not_regular)
+        if st.st_size > limit:
+            raise too_big(where, limit)
+        data = f.read(limit + 1)
+    if len(data) > limit:
+        raise too_big(where, limit)
+    return data
+
+
+def read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str, limit: int) -> bytes:
+    """The bytes of zip member ``info``, at most ``limit``. The header's size is a first
+    check only: the member is inflated in chunks, the bytes counted against the bound as
+    they come (a header that lies never makes one large allocation, and its CRC mismatch
+    is a refusal). A corrupt, truncated, encrypted or unsupported member is refused naming
+    ``where``."""
+    if info.file_size > limit:
+        raise too_big(where, limit)
+    parts: list[bytes] = []
+    size = 0
+    try:
+        with zf.open(info) as f:
+            while chunk := f.read(CHUNK):
+                size += len(chunk)
+                if size > limit:
+                    raise too_big(where, limit)
+                parts.append(chunk)
+    except ZIP_ERRORS as exc:
+        raise FormatError(where, None, f"cannot be read from the zip (corrupt or "
+                          f"unsupported member: {exc})") from None
+    return b"".join(parts)
+
+
+def open_zip(path: Path) -> zipfile.ZipFile:
+    """``path`` opened as a zip; a corrupt one refused (no traceback)."""
+    try:
+        return zipfile.ZipFile(path)
+    except ZIP_ERRORS as exc:
+        raise FormatError(str(path), None, f"not a readable .zip file: {exc}") from None
+
+
 class Source:
     """The files of a block folder or zip, by name relative to the folder of block.toml."""
 
@@ -45,7 +105,7 @@ class Source:
         if path.is_dir() and not path.is_symlink():
             self.members = self._folder_members()
         elif path.is_file() and zipfile.is_zipfile(path):
-            self.zip = zipfile.ZipFile(path)
+            self.zip = open_zip(path)
             self.members = self._zip_members(self.zip)
         else:
             raise FormatError(str(path), None, "not a block folder or .zip file")
@@ -112,29 +172,9 @@ class Source:
         """The bytes of file ``name``, at most the size bound."""
         if self.zip is not None:
             return self._read_member(name)
-        fd = os.open(self.path / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
-        with os.fdopen(fd, "rb") as f:
-            st = os.fstat(f.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise FormatError(name, None, "is not a regular file: only regular files "
-                                  "are read")
-            if st.st_size > self.limit:
-                raise self._too_big(name)
-            return self._bounded(name, f.read(self.limit + 1))
+        return read_regular(self.path / name, name, self.limit, "is not a regular file: "
+                            "only regular files are read")
 
     def _read_member(self, name: str) -> bytes:
         assert self.zip is not None
-        info = self.zip.getinfo(self.members[name])
-        if info.file_size > self.limit:  # zipfile never inflates past the declared size
-            raise self._too_big(name)
-        with self.zip.open(info) as f:
-            return self._bounded(name, f.read(self.limit + 1))
-
-    def _bounded(self, name: str, data: bytes) -> bytes:
-        if len(data) > self.limit:
-            raise self._too_big(name)
-        return data
-
-    def _too_big(self, name: str) -> FormatError:
-        return FormatError(name, None, f"is larger than {self.limit / 2**20:g} MiB, the bound "
-                           "of one file: set ATQC_MAX_FILE_MB to raise it")
+        return read_member(self.zip, self.zip.getinfo(self.members[name]), name, self.limit)

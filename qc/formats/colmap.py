@@ -14,6 +14,8 @@ format's CSV layout. See ``docs/formats.md``.
 from __future__ import annotations
 
 import math
+from array import array
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -35,7 +37,7 @@ from qc.exchange.model import (
 from qc.exchange.tables import Column, number, positive, rows, text
 from qc.formats.check import Origins, check_block
 from qc.formats.options import ImportOptions, MissingOptionError
-from qc.formats.records import Record, records
+from qc.formats.records import Record, records, text_lines
 from qc.formats.source import Delivery
 from solver.geometry import angles_from_matrix
 
@@ -101,52 +103,78 @@ def eo_from_pose(q: tuple[float, ...], t: tuple[float, ...]) -> list[float]:
     return [*map(float, centre), *map(float, angles_from_matrix(rc.T @ FLIP))]
 
 
-def read_images(file: str, data: bytes, cameras: dict[str, CameraSpec]
-                ) -> list[tuple[Record, list[float], list[tuple[float, float, str]]]]:
-    """Per image: its pose line, EO, and the measured (x, y, point) with a 3D point."""
-    lines = list(records(file, data, ("#",)))
-    empty = _empty_point_lines(data)
-    out = []
-    i = 0
-    while i < len(lines):
-        head = lines[i]
-        head.expect((10,), "IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME")
-        if head.fields[8] not in cameras:
-            head.fail(f"unknown camera {head.fields[8]!r}")
-        values = head.numbers(1, ("QW", "QX", "QY", "QZ", "TX", "TY", "TZ"))
-        if not 1e-6 < float(np.linalg.norm(values[:4])) < 1e6:
-            head.fail(f"quaternion {values[:4]} is not a rotation")
-        if head.line + 1 in empty:
-            points: list[tuple[float, float, str]] = []
-            i += 1
-        else:
-            if i + 1 >= len(lines) or lines[i + 1].line != head.line + 1:
-                head.fail("the image has no POINTS2D line after it")
-            points = _points2d(lines[i + 1])
-            i += 2
-        out.append((head, eo_from_pose(values[:4], values[4:]), points))
+class Points2D:
+    """The measured points of one image with a 3D point, compactly: x and y as arrays of
+    doubles, the point ids shared between the images; iterates (x, y, point)."""
+
+    __slots__ = ("ids", "xs", "ys")
+
+    def __init__(self) -> None:
+        self.xs, self.ys, self.ids = array("d"), array("d"), list[str]()
+
+    def __iter__(self) -> Iterator[tuple[float, float, str]]:
+        return zip(self.xs, self.ys, self.ids, strict=True)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+Image = tuple[Record, list[float], Points2D]
+
+
+def read_images(file: str, data: bytes, cameras: dict[str, CameraSpec]) -> list[Image]:
+    """Per image: its pose line, EO, and the measured (x, y, point) with a 3D point. Read
+    line by line; an image with no 2D points has an empty second line."""
+    out: list[Image] = []
+    ids: dict[str, str] = {}
+    head: tuple[Record, tuple[float, ...]] | None = None
+    for n, line in text_lines(file, data):
+        words = line.split()
+        if head is not None and n == head[0].line + 1:
+            if words and words[0].startswith("#"):
+                head[0].fail("the image has no POINTS2D line after it")
+            points = _points2d(Record(file, n, tuple(words)), ids) if words else Points2D()
+            out.append((head[0], eo_from_pose(head[1][:4], head[1][4:]), points))
+            head = None
+        elif words and not words[0].startswith("#"):
+            head = _image_head(Record(file, n, tuple(words)), cameras)
+    if head is not None:
+        head[0].fail("the image has no POINTS2D line after it")
     return out
 
 
-def _empty_point_lines(data: bytes) -> set[int]:
-    """Line numbers of blank lines (an image with no 2D points has an empty second line)."""
-    return {n for n, t in enumerate(data.decode("utf-8", "replace").splitlines(), start=1)
-            if not t.strip()}
+def _image_head(head: Record, cameras: dict[str, CameraSpec]
+                ) -> tuple[Record, tuple[float, ...]]:
+    """The pose line of an image and its quaternion and translation, checked."""
+    head.expect((10,), "IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME")
+    if head.fields[8] not in cameras:
+        head.fail(f"unknown camera {head.fields[8]!r}")
+    values = head.numbers(1, ("QW", "QX", "QY", "QZ", "TX", "TY", "TZ"))
+    if not 1e-6 < float(np.linalg.norm(values[:4])) < 1e6:
+        head.fail(f"quaternion {values[:4]} is not a rotation")
+    return head, values
 
 
-def _points2d(r: Record) -> list[tuple[float, float, str]]:
+def _points2d(r: Record, ids: dict[str, str]) -> Points2D:
+    """The triples of a POINTS2D line with a 3D point (not -1); ``ids`` shares the ids."""
     f = r.fields
     if len(f) % 3:
         r.fail(f"{len(f)} fields: POINTS2D are triples X Y POINT3D_ID")
     try:
-        xs, ys = list(map(float, f[0::3])), list(map(float, f[1::3]))
+        xs, ys = array("d", map(float, f[0::3])), array("d", map(float, f[1::3]))
         finite = all(map(math.isfinite, xs)) and all(map(math.isfinite, ys))
     except ValueError:
         finite = False
     if not finite:  # name the field that is not a finite number
-        xs = [r.number(k, "X") for k in range(0, len(f), 3)]
-        ys = [r.number(k + 1, "Y") for k in range(0, len(f), 3)]
-    return [(x, y, p) for x, y, p in zip(xs, ys, f[2::3], strict=True) if p != "-1"]
+        xs = array("d", [r.number(k, "X") for k in range(0, len(f), 3)])
+        ys = array("d", [r.number(k + 1, "Y") for k in range(0, len(f), 3)])
+    out = Points2D()
+    for x, y, p in zip(xs, ys, f[2::3], strict=True):
+        if p != "-1":
+            out.xs.append(x)
+            out.ys.append(y)
+            out.ids.append(ids.setdefault(p, p))
+    return out
 
 
 def read_points(file: str, data: bytes) -> dict[str, tuple[Record, tuple[float, ...]]]:
@@ -156,7 +184,8 @@ def read_points(file: str, data: bytes) -> dict[str, tuple[Record, tuple[float, 
             r.fail(f"{len(r.fields)} fields: POINT3D_ID X Y Z R G B ERROR TRACK[]")
         if r.fields[0] in pts:
             r.fail(f"point {r.fields[0]!r} defined twice")
-        pts[r.fields[0]] = (r, r.numbers(1, ("X", "Y", "Z")))
+        xyz = r.numbers(1, ("X", "Y", "Z"))
+        pts[r.fields[0]] = (r._replace(fields=r.fields[:4]), xyz)  # not the track
     return pts
 
 
@@ -203,7 +232,7 @@ def _report(photos: tuple[PhotoRow, ...]) -> ContractorReportSpec:
         ReportedPhotoRow(p.photo, p.x0, p.y0, p.z0, p.omega, p.phi, p.kappa) for p in photos))
 
 
-def _photos_and_image(images: list[tuple[Record, list[float], list[tuple[float, float, str]]]],
+def _photos_and_image(images: list[Image],
                       cameras: dict[str, CameraSpec],
                       points: dict[str, tuple[Record, tuple[float, ...]]], origins: Origins
                       ) -> tuple[tuple[PhotoRow, ...], tuple[ImageRow, ...], list[str]]:

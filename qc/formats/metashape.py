@@ -434,7 +434,7 @@ def _crs_text(f: Frame) -> str:
     return "local" if f.local else str(f.horizontal_epsg)
 
 
-def _through_ray(cam: CameraSpec, sensor: Sensor, measured: list[tuple[float, float, str]],
+def _through_ray(cam: CameraSpec, sensor: Sensor, measured: colmap.Points2D,
                  head: Record) -> np.ndarray:
     """COLMAP pixels (corner, y down) of camera ``cam`` -> the same rays' measured pixels
     in Metashape's sensor (both cameras: x right, y down, z forward)."""

@@ -6,6 +6,7 @@ and the line (``file:line: what is wrong``), as the exchange format does.
 
 from __future__ import annotations
 
+import codecs
 import math
 from collections.abc import Iterator
 from typing import NamedTuple, NoReturn
@@ -53,6 +54,9 @@ class Record(NamedTuple):
             self.fail(f"{len(self.fields)} fields, expected {layout}")
 
 
+VALIDATE_CHUNK = 2**20
+
+
 def decode(file: str, data: bytes) -> str:
     """The text of a delivered file (UTF-8, a byte-order mark allowed)."""
     try:
@@ -62,16 +66,45 @@ def decode(file: str, data: bytes) -> str:
                           ) from exc
 
 
+def check_utf8(file: str, data: bytes) -> None:
+    """Refuse ``data`` unless it is UTF-8, checked a chunk at a time (no decoded copy)."""
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    view = memoryview(data)
+    for start in range(0, len(data), VALIDATE_CHUNK):
+        try:
+            decoder.decode(view[start:start + VALIDATE_CHUNK],
+                           final=start + VALIDATE_CHUNK >= len(data))
+        except UnicodeDecodeError as exc:
+            at = exc.start + start - len(decoder.getstate()[0])
+            raise FormatError(file, None, f"not UTF-8 text ({exc.reason} at byte {at})"
+                              ) from exc
+
+
+def text_lines(file: str, data: bytes) -> Iterator[tuple[int, str]]:
+    """(line number, line) of a UTF-8 text file, decoded one line at a time: the same lines
+    and numbers as ``decode(file, data).splitlines()``, without the whole text in memory."""
+    check_utf8(file, data)
+    if b"\x00" in data:
+        number = next(n for n, line in enumerate(decode(file, data).splitlines(), start=1)
+                      if "\x00" in line)
+        raise FormatError(file, number, "NUL byte in a text file")
+    start = 3 if data.startswith(codecs.BOM_UTF8) else 0
+    number = 0
+    while start < len(data):
+        end = data.find(b"\n", start)
+        end = len(data) if end < 0 else end
+        for line in data[start:end].decode("utf-8").splitlines() or [""]:
+            number += 1
+            yield number, line
+        start = end + 1
+
+
 def fields(file: str, data: bytes, comments: tuple[str, ...] = ("#", "*")
            ) -> Iterator[tuple[int, list[str]]]:
     """(line number, fields) of a whitespace-separated text file; lines starting with one of
-    ``comments`` and blank lines are skipped. For large files: no :class:`Record` per line."""
-    text = decode(file, data)
-    lines = text.splitlines()
-    if "\x00" in text:
-        number = next(n for n, line in enumerate(lines, start=1) if "\x00" in line)
-        raise FormatError(file, number, "NUL byte in a text file")
-    for number, line in enumerate(lines, start=1):
+    ``comments`` and blank lines are skipped. Read line by line; for large files: no
+    :class:`Record` per line."""
+    for number, line in text_lines(file, data):
         words = line.split()
         if words and not words[0].startswith(comments):
             yield number, words

@@ -1,8 +1,11 @@
 """The files of a delivery (a folder or a .zip), by relative name, and its source hash.
 
 Files are read when a reader asks for them, so a delivery folder that also holds the photos
-costs nothing but a listing. As for the exchange format, only regular files are read (links are
-not followed) and every file is bounded in size, declared and actual (``ATQC_MAX_FILE_MB``).
+costs nothing but a listing. As for the exchange format (the same functions of
+:mod:`qc.exchange.source`), only regular files are read (links are not followed) and every
+file is bounded in size before it is read (``fstat`` of the opened file, a zip member's
+header) and while it is read (a zip member is inflated in chunks against the bound):
+``ATQC_MAX_FILE_MB``. A corrupt zip or member is refused naming it.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from pathlib import Path, PurePosixPath
 
 from qc.errors import FormatError
 from qc.exchange.reader import source_hash
-from qc.exchange.source import max_file_bytes
+from qc.exchange.source import max_file_bytes, open_zip, read_member, read_regular
 
 MAX_FILES = 200_000
 
@@ -82,29 +85,13 @@ def _folder(path: Path) -> Delivery:
     limit = max_file_bytes()
 
     def load(name: str) -> bytes:
-        fd = os.open(path / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
-        with os.fdopen(fd, "rb") as f:
-            st = os.fstat(f.fileno())
-            if not stat.S_ISREG(st.st_mode):
-                raise FormatError(str(path / name), None, "is not a regular file")
-            return _bounded(str(path / name), f.read(limit + 1), limit)
+        return read_regular(path / name, str(path / name), limit, "is not a regular file")
 
     return Delivery(path, tuple(sorted(names)), load)
 
 
-def _bounded(where: str, data: bytes, limit: int) -> bytes:
-    if len(data) > limit:
-        raise _too_big(where, limit)
-    return data
-
-
-def _too_big(where: str, limit: int) -> FormatError:
-    return FormatError(where, None, f"is larger than {limit / 2**20:g} MiB, the bound of one "
-                       "file: set ATQC_MAX_FILE_MB to raise it")
-
-
 def _zip(path: Path) -> Delivery:
-    with zipfile.ZipFile(path) as zf:
+    with open_zip(path) as zf:
         infos = {i.filename: i for i in zf.infolist() if not i.is_dir()}
     tops = {n.split("/")[0] for n in infos}
     prefix = f"{next(iter(tops))}/" if len(tops) == 1 and all("/" in n for n in infos) else ""
@@ -118,9 +105,7 @@ def _zip(path: Path) -> Delivery:
         where = f"{path}:{info.filename}"
         if stat.S_IFMT(info.external_attr >> 16) not in (0, stat.S_IFREG):
             raise FormatError(where, None, "is not a regular file in the zip")
-        if info.file_size > limit:  # zipfile never inflates past the declared size
-            raise _too_big(where, limit)
-        with zipfile.ZipFile(path) as zf, zf.open(info) as f:
-            return _bounded(where, f.read(limit + 1), limit)
+        with open_zip(path) as zf:
+            return read_member(zf, info, where, limit)
 
     return Delivery(path, tuple(sorted(names)), load)

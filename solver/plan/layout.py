@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 from shapely.affinity import rotate
 from shapely.geometry.base import BaseGeometry
 
@@ -158,8 +159,8 @@ def control_grid(area: BaseGeometry, spacing: float, azimuth_deg: float) -> Floa
     grid = np.column_stack([gu.ravel(), gv.ravel()])
     grid = grid[shapely.contains_xy(area_r.buffer(1e-6 * spacing), grid[:, 0], grid[:, 1])]
     corners = _corners(area_r)
-    if len(corners):
-        d = np.hypot(*(grid[:, None, :] - corners[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+    if len(corners) and len(grid):  # a tree, not a grid x corners matrix of distances
+        d, _ = cKDTree(corners).query(grid)
         grid = grid[d >= 0.5 * spacing]
     uv = np.vstack([corners, grid])
     return np.column_stack(_to_plan(uv[:, 0], uv[:, 1], alpha))
