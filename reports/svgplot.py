@@ -28,6 +28,7 @@ STYLE: Any = {
     "axes.grid": True,
     "grid.alpha": 0.3,
     "figure.dpi": 100,
+    "text.parse_math": False,  # names as delivered ("$G1$") are text, not mathtext
 }
 
 CLASS_COLOURS = {"good": "#1a9850", "fair": "#fdae61", "insufficient": "#d73027",

@@ -31,8 +31,9 @@ def _stderr() -> Console:
 
 def spinner(console: Console) -> Progress:
     """A one-line progress display: spinner, description, elapsed time (transient)."""
-    return Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                    console=console, transient=True)
+    # markup off: the description holds paths and names as delivered
+    return Progress(SpinnerColumn(), TextColumn("{task.description}", markup=False),
+                    TimeElapsedColumn(), console=console, transient=True)
 
 
 class ProgressDisplay:

@@ -30,7 +30,7 @@ from qc.exchange.model import (
     ReportedPointRow,
 )
 from qc.exchange.source import Source
-from qc.exchange.tables import Column, number, positive, rows, text
+from qc.exchange.tables import Column, height, number, planar, positive, rows, text
 
 
 def source_hash(files: dict[str, bytes], names: list[str]) -> str:
@@ -78,6 +78,11 @@ def read_block(path: Path) -> BlockFile:
                      report, source_hash(files, present))
 
 
+def _xyz(*flags: bool) -> list[Column]:
+    """The X, Y, Z columns of ground coordinates, bounded to physical values."""
+    return [Column("X", planar, *flags), Column("Y", planar, *flags), Column("Z", height, *flags)]
+
+
 class _Context:
     """What the CSV files are checked against, built up file by file."""
 
@@ -114,7 +119,8 @@ class _Context:
         file = self.meta.files["photos"]
         cols = [Column("photo", text, True), Column("camera", text, len(self.cameras) > 1),
                 Column("strip", text), Column("gnss_profile", text), Column("time", number),
-                *[Column(c, number) for c in ("X0", "Y0", "Z0", "omega", "phi", "kappa")]]
+                Column("X0", planar), Column("Y0", planar), Column("Z0", height),
+                *[Column(c, number) for c in ("omega", "phi", "kappa")]]
         out = []
         for line, v in rows(file, data, cols):
             name = v["photo"]
@@ -136,7 +142,7 @@ class _Context:
         if data is None:
             return ()
         file = self.meta.files["points"]
-        cols = [Column("point", text, True), *[Column(c, number, True) for c in "XYZ"]]
+        cols = [Column("point", text, True), *_xyz(True)]
         seen: set[str] = set()
         out = []
         for line, v in rows(file, data, cols):
@@ -152,7 +158,7 @@ class _Context:
             return ()
         file = self.meta.files["control"]
         cols = [Column("point", text, True), Column("kind", text, True),
-                *[Column(c, number, True) for c in "XYZ"], Column("use", text),
+                *_xyz(True), Column("use", text),
                 *[Column(f"sigma_{c}", positive) for c in "xyz"], Column("group", text)]
         out = []
         for line, v in rows(file, data, cols):
@@ -227,7 +233,7 @@ class _Context:
         if data is None:
             return ()
         file = self.meta.files["gnss"]
-        cols = [Column("photo", text, True), *[Column(c, number, True, False) for c in "XYZ"],
+        cols = [Column("photo", text, True), *_xyz(True, False),
                 *[Column(f"sigma_{c}", positive) for c in "xyz"], Column("group", text)]
         seen: set[str] = set()
         out = []
@@ -295,7 +301,7 @@ class _Context:
         if data is None:
             return ()
         file = self.meta.files["report_points"]
-        cols = [Column("point", text, True), *[Column(c, number, True) for c in "XYZ"],
+        cols = [Column("point", text, True), *_xyz(True),
                 *[Column(f"sigma_{c}", positive) for c in "xyz"]]
         known = self.point_names | self.control_points
         seen: set[str] = set()

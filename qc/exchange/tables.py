@@ -25,15 +25,19 @@ MAX_NAME = 256
 """Longest id or name (characters)."""
 MIN_SIGMA = 1e-9
 """Smallest a-priori sigma: below it the weight 1/sigma^2 is no longer a usable number."""
-CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+INVISIBLE = "\u061c\u180e\u200b-\u200f\u202a-\u202e\u2060-\u2064\u2066-\u2069\ufeff"
+"""Bidirectional controls and zero-width characters: a name holding one prints as another
+(U+202E turns the rest of a line around, U+200B is invisible)."""
+CONTROL = re.compile(f"[\x00-\x1f\x7f-\x9f{INVISIBLE}]")
 
 
 def check_name(value: str, what: str = "id") -> str:
     """A name as delivered: no control characters (NUL, ESC, ...), at most MAX_NAME long."""
     bad = CONTROL.search(value)
     if bad:
-        raise ValueError(f"{what} {value[:40]!r} holds control character "
-                         f"U+{ord(bad.group()):04X}")
+        kind = "an invisible or bidirectional" if bad.group() >= "\u0600" else "a control"
+        raise ValueError(f"{what} {value[:40].encode('unicode_escape').decode()!r} holds "
+                         f"{kind} character U+{ord(bad.group()):04X}")
     if len(value) > MAX_NAME:
         raise ValueError(f"{what} {value[:40]!r}... is {len(value)} characters long "
                          f"(at most {MAX_NAME})")
@@ -53,6 +57,30 @@ def number(value: str) -> float:
         raise ValueError(f"{value!r} is not a number") from None
     if not math.isfinite(x):
         raise ValueError(f"{value!r} is not a finite number")
+    return x
+
+
+MAX_PLANAR = 1e8
+"""Largest |X| or |Y| [m] of a physical coordinate (ten times the earth's circumference)."""
+MAX_HEIGHT = 1e5
+"""Largest |Z| [m] of a physical coordinate (flying heights and terrain with a wide margin)."""
+
+
+def planar(value: str) -> float:
+    """A ground X or Y [m] within +-MAX_PLANAR."""
+    return physical(number(value), MAX_PLANAR, "X, Y")
+
+
+def height(value: str) -> float:
+    """A ground height Z [m] within +-MAX_HEIGHT."""
+    return physical(number(value), MAX_HEIGHT, "heights")
+
+
+def physical(x: float, bound: float, what: str) -> float:
+    """``x``, refused beyond +-``bound`` (no physical coordinate is that large)."""
+    if abs(x) > bound:
+        raise ValueError(f"{x:g} m is beyond any physical coordinate ({what} at most "
+                         f"+-{bound:g} m)")
     return x
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from qc.errors import FormatError
 from qc.exchange.metadata import GROUP_KINDS, PROFILE_MODELS
 from qc.exchange.model import DISTORTION_KEYS, BlockFile
+from qc.exchange.tables import CONTROL, MAX_HEIGHT, MAX_PLANAR, check_name, physical
 
 
 class Origins:
@@ -58,6 +59,29 @@ def check_block(block: BlockFile, origins: Origins) -> None:
     for table in ("gnss", "imu"):
         _check_per_photo(block, origins, table, photos, groups)
     _unique(origins, "points", [p.point for p in block.points], "point")
+    _check_bounds(block, origins)
+
+
+def _check_bounds(block: BlockFile, origins: Origins) -> None:
+    """Ground coordinates within physical bounds (|X|, |Y| <= 1e8 m, |Z| <= 1e5 m)."""
+    tables: dict[str, list[tuple[float | None, ...]]] = {
+              "photos": [(p.x0, p.y0, p.z0) for p in block.photos],
+              "points": [(p.x, p.y, p.z) for p in block.points],
+              "control": [(c.x, c.y, c.z) for c in block.control],
+              "gnss": [(g.x, g.y, g.z) for g in block.gnss]}
+    if block.report is not None:
+        tables["report_photos"] = [(p.x0, p.y0, p.z0) for p in block.report.photos]
+        tables["report_points"] = [(p.x, p.y, p.z) for p in block.report.points]
+    for table, xyz in tables.items():
+        for i, row in enumerate(xyz):
+            for value, bound, what in zip(row, (MAX_PLANAR, MAX_PLANAR, MAX_HEIGHT),
+                                          ("X, Y", "X, Y", "heights"), strict=True):
+                if value is None:
+                    continue
+                try:
+                    physical(value, bound, what)
+                except ValueError as exc:
+                    raise origins.fail(table, i, str(exc)) from None
 
 
 def _check_metadata(block: BlockFile, origins: Origins) -> dict[str, str]:
@@ -96,9 +120,18 @@ def _unique(origins: Origins, table: str, names: Iterable[str], what: str) -> No
     for i, name in enumerate(names):
         if not name or name != name.strip():
             raise origins.fail(table, i, f"{what} id {name!r} is empty or has spaces around it")
+        _printable(origins, table, i, name, what)
         if name in seen:
             raise origins.fail(table, i, f"duplicate {what} {name!r}")
         seen.add(name)
+
+
+def _printable(origins: Origins, table: str, i: int, name: str, what: str) -> None:
+    """A name without control, invisible or bidirectional characters."""
+    try:
+        check_name(name, f"{what} id")
+    except ValueError as exc:
+        raise origins.fail(table, i, str(exc)) from None
 
 
 def _check_photos(block: BlockFile, origins: Origins) -> set[str]:
@@ -139,6 +172,10 @@ def _check_image(block: BlockFile, origins: Origins, photos: set[str],
     if any(not p or p != p.strip() for p in set(point)):
         first(lambda i: not point[i] or point[i] != point[i].strip(),
               lambda i: f"point id {point[i]!r} is empty or has spaces around it")
+    unprintable = {p for p in set(point) if CONTROL.search(p)}
+    if unprintable:
+        i = next(i for i in range(len(rows)) if point[i] in unprintable)
+        _printable(origins, "image_points", i, point[i], "point")
     if len(set(zip(photo, point, strict=True))) != len(rows):
         first_row: dict[tuple[str, str], int] = {}
         first(lambda i: first_row.setdefault((photo[i], point[i]), i) != i,
