@@ -3,6 +3,7 @@ ones, fetch one back byte for byte."""
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -11,7 +12,11 @@ from psycopg.rows import dict_row
 from psycopg.types.json import Jsonb
 
 from qc.database.connection import sql
-from qc.errors import NotFoundError
+from qc.errors import AtqcError, NotFoundError
+
+
+class IntegrityError(AtqcError):
+    """An archived report's files no longer match their hashes."""
 
 
 @dataclass(frozen=True)
@@ -34,15 +39,32 @@ class GeneratedReport:
         return self.html.encode()
 
 
-def store(conn: psycopg.Connection, report: GeneratedReport, html_sha256: str) -> int:
-    """Archive ``report``; its id."""
+def store(conn: psycopg.Connection, report: GeneratedReport) -> int:
+    """Archive ``report`` with the SHA-256 of its HTML and PDF (checked by the database);
+    its id."""
     row = conn.execute(sql("reports/store.sql"), {
         "kind": report.kind, "title": report.title, "parameters": Jsonb(report.parameters),
         "language": report.language, "spec": Jsonb(report.spec), "block_ids": report.block_ids,
-        "run_ids": report.run_ids, "html_sha256": html_sha256, "html": report.html_bytes,
-        "pdf": report.pdf}).fetchone()
+        "run_ids": report.run_ids, "html_sha256": sha256_hex(report.html_bytes),
+        "html": report.html_bytes, "pdf": report.pdf,
+        "pdf_sha256": sha256_hex(report.pdf)}).fetchone()
     assert row is not None
     return int(row[0])
+
+
+def sha256_hex(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def checked_files(report: dict[str, Any]) -> tuple[bytes, bytes]:
+    """The HTML and PDF of an archived report, refused unless they match their hashes."""
+    html, pdf = bytes(report["html"]), bytes(report["pdf"])
+    for name, data, digest in (("HTML", html, report["html_sha256"]),
+                               ("PDF", pdf, report.get("pdf_sha256"))):
+        if sha256_hex(data) != digest:
+            raise IntegrityError(f"archived report {report['id']}: its {name} does not match "
+                                 f"its SHA-256 {digest}: the archive was altered")
+    return html, pdf
 
 
 def list_reports(conn: psycopg.Connection, kind: str | None = None,

@@ -13,13 +13,13 @@ from typing import Any
 import psycopg
 
 from qc.database.connection import sql
-from reports.archive import GeneratedReport, fetch, store
+from reports.archive import GeneratedReport, checked_files, fetch, store
 from reports.block import block_report_html
 from reports.block_data import load_block_report
 from reports.labels import Language
 from reports.period import period_report_html
 from reports.period_data import PeriodFilter, load_period_report
-from reports.render import html_to_pdf, sha256
+from reports.render import html_to_pdf
 from reports.spec import AcceptanceSpec
 
 
@@ -31,9 +31,10 @@ def snapshot(conn: psycopg.Connection) -> None:
 def file_stem(kind: str, parameters: dict[str, Any], language: str) -> str:
     """The name of a report's files (without extension), from what it reports on."""
     if kind == "block":
-        raw = f"block-{parameters['block']}-v{parameters['version']}-run{parameters['run']}"
+        raw = (f"block-{parameters.get('block', 'unnamed')}-v{parameters.get('version', 0)}"
+               f"-run{parameters.get('run', 0)}")
     else:
-        raw = f"period-{parameters['period']}"
+        raw = f"period-{parameters.get('period', 'unnamed')}"
         for key in ("contractor", "scale"):
             if parameters.get(key) is not None:
                 raw += f"-{parameters[key]}"
@@ -91,7 +92,7 @@ def write_files(out: Path, stem: str, html: bytes, pdf: bytes) -> tuple[Path, Pa
 def archive_and_write(conn: psycopg.Connection, report: GeneratedReport,
                       out: Path) -> tuple[int, Path, Path]:
     """Archive ``report`` (in the transaction of ``conn``) and write its files to ``out``."""
-    report_id = store(conn, report, sha256(report.html))
+    report_id = store(conn, report)
     html, pdf = write_files(out, report.file_stem, report.html_bytes, report.pdf)
     return report_id, html, pdf
 
@@ -99,5 +100,6 @@ def archive_and_write(conn: psycopg.Connection, report: GeneratedReport,
 def show(conn: psycopg.Connection, report_id: int, out: Path) -> tuple[Path, Path]:
     """Write archived report ``report_id`` back out, byte for byte as archived."""
     r = fetch(conn, report_id)
+    html, pdf = checked_files(r)
     stem = file_stem(r["kind"], r["parameters"], r["language"])
-    return write_files(out, stem, bytes(r["html"]), bytes(r["pdf"]))
+    return write_files(out, stem, html, pdf)

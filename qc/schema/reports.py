@@ -28,6 +28,7 @@ class Report(Base):
         CheckConstraint(f"kind IN {REPORT_KINDS!r}", name="kind_known"),
         CheckConstraint("language IN ('en', 'pl')", name="language_known"),
         CheckConstraint("html_sha256 ~ '^[0-9a-f]{64}$'", name="sha256_hex"),
+        CheckConstraint("pdf_sha256 ~ '^[0-9a-f]{64}$'", name="pdf_sha256_hex"),
         Index("ix_report_kind_created_at", "kind", "created_at"),
     )
     id: Mapped[int] = mapped_column(BigInteger, primary_key=True, autoincrement=True)
@@ -43,3 +44,4 @@ class Report(Base):
     html_sha256: Mapped[str] = mapped_column(Text)
     html: Mapped[bytes] = mapped_column(LargeBinary)
     pdf: Mapped[bytes] = mapped_column(LargeBinary)
+    pdf_sha256: Mapped[str] = mapped_column(Text)

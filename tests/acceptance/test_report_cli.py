@@ -53,3 +53,46 @@ def test_bad_input_gets_a_clear_error(reported: Any, tmp_path: Path, args: list[
     assert done.returncode != 0
     assert message in " ".join((done.stdout + done.stderr).split())
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_archived_reports_are_immutable_and_checked_against_their_hashes(
+        reported: Any, tmp_path: Path) -> None:
+    import psycopg
+
+    from qc.database.connection import conninfo
+
+    url = reported[0]
+    done = atqc("report", "block", "east", "--out", str(tmp_path / "a"), url=url)
+    report_id = int(done.stdout.split()[1].rstrip(":"))
+    listed = {r["id"]: r for r in json.loads(atqc("reports", "--json", url=url).stdout)}
+    assert len(listed[report_id]["html_sha256"]) == 64
+    with psycopg.connect(conninfo(url), autocommit=True) as c:
+        for statement in ("UPDATE atqc.report SET title = 'x' WHERE id = %(id)s",
+                          "DELETE FROM atqc.report WHERE id = %(id)s"):
+            try:
+                c.execute(statement, {"id": report_id})
+            except psycopg.Error as exc:
+                assert "archived reports are immutable" in str(exc)
+            else:
+                raise AssertionError(f"{statement} was allowed")
+        try:
+            c.execute("INSERT INTO atqc.report (kind, title, parameters, language, spec, "
+                      "block_ids, run_ids, html_sha256, html, pdf, pdf_sha256) "
+                      "SELECT kind, title, parameters, language, spec, block_ids, run_ids, "
+                      "html_sha256, html || '\\x20'::bytea, pdf, pdf_sha256 "
+                      "FROM atqc.report WHERE id = %(id)s", {"id": report_id})
+        except psycopg.Error as exc:
+            assert "does not match its SHA-256" in str(exc)
+        else:
+            raise AssertionError("a report whose HTML does not match its hash was archived")
+        # an altered row (as the owner, triggers off: what a restore from a bad backup does)
+        c.execute("ALTER TABLE atqc.report DISABLE TRIGGER USER")
+        try:
+            c.execute("UPDATE atqc.report SET pdf = pdf || '\\x00'::bytea WHERE id = %(id)s",
+                      {"id": report_id})
+        finally:
+            c.execute("ALTER TABLE atqc.report ENABLE TRIGGER USER")
+    shown = atqc("report", "show", str(report_id), "--out", str(tmp_path / "b"), url=url,
+                 check=False)
+    assert shown.returncode == 1 and "its PDF does not match its SHA-256" in shown.stderr
+    assert not (tmp_path / "b").exists() or not any((tmp_path / "b").iterdir())

@@ -85,3 +85,10 @@ def test_svg_is_the_same_every_time_and_inline() -> None:
     assert a == b
     assert a.startswith("<svg ") and "<?xml" not in a and "<dc:date>" not in a
     assert 'aria-label="a &quot;plot&quot; &lt;x&gt;"' in a
+
+
+def test_a_report_row_without_its_parameters_still_names_its_files() -> None:
+    from reports.generate import file_stem
+
+    assert file_stem("block", {}, "en") == "block-unnamed-v0-run0-en"
+    assert file_stem("period", {}, "pl") == "period-unnamed-pl"
