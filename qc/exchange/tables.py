@@ -93,6 +93,13 @@ def positive(value: str) -> float:
     return x
 
 
+def not_utf8(file: str, data: bytes, offset: int, reason: str) -> FormatError:
+    """The error of a file that is not UTF-8 at byte ``offset``: named by its line."""
+    line = data.count(b"\n", 0, offset) + 1
+    column = offset - (data.rfind(b"\n", 0, offset) + 1) + 1
+    return FormatError(file, line, f"not UTF-8 text ({reason} at byte {column} of the line)")
+
+
 def rows(name: str, data: bytes, columns: list[Column]) -> Iterator[tuple[int, dict[str, Any]]]:
     """(line number, values by column) for every data row of CSV file ``name``.
 
@@ -102,7 +109,8 @@ def rows(name: str, data: bytes, columns: list[Column]) -> Iterator[tuple[int, d
     try:
         decoded = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise FormatError(name, None, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+        raise not_utf8(name, data, exc.start + (3 if data.startswith(b"\xef\xbb\xbf") else 0),
+                       exc.reason) from exc
     reader = csv.reader(io.StringIO(decoded, newline=""))
     try:
         header = [h.strip() for h in next(reader)]

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from qc.errors import FormatError
-from qc.exchange.metadata import GROUP_KINDS, PROFILE_MODELS
+from qc.exchange.metadata import GROUP_KINDS, MAX_PIXELS, PROFILE_MODELS
 from qc.exchange.model import DISTORTION_KEYS, BlockFile
 from qc.exchange.tables import CONTROL, MAX_HEIGHT, MAX_PLANAR, check_name, physical
 
@@ -94,6 +94,9 @@ def _check_metadata(block: BlockFile, origins: Origins) -> dict[str, str]:
         if not (c.principal_distance > 0 and min(c.format) > 0):
             raise origins.fail("cameras", i, f"camera {c.name!r}: principal distance and "
                                "format must be > 0")
+        if c.pixels is not None and not all(1 <= int(n) <= MAX_PIXELS for n in c.pixels):
+            raise origins.fail("cameras", i, f"camera {c.name!r}: image size {c.pixels} px "
+                               f"(each side from 1 to {MAX_PIXELS})")
         if c.distortion_model not in DISTORTION_KEYS or set(c.distortion) - set(
                 DISTORTION_KEYS[c.distortion_model]):
             raise origins.fail("cameras", i, f"camera {c.name!r}: distortion model "

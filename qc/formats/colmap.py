@@ -20,6 +20,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from qc.errors import FormatError
+from qc.exchange.metadata import MAX_PIXELS
 from qc.exchange.model import (
     DEFAULT_FILES,
     BlockFile,
@@ -66,8 +67,8 @@ def _camera(r: Record, pixel_size: float) -> CameraSpec:
         r.fail(f"camera model {model} cannot be represented exactly in atqc's camera model "
                f"(atqc reads {', '.join(MODELS)})")
     width, height = (int(r.number(i, n)) for i, n in ((2, "WIDTH"), (3, "HEIGHT")))
-    if width <= 0 or height <= 0:
-        r.fail(f"WIDTH and HEIGHT must be > 0, got {width} x {height}")
+    if not (0 < width <= MAX_PIXELS and 0 < height <= MAX_PIXELS):
+        r.fail(f"WIDTH and HEIGHT must be from 1 to {MAX_PIXELS}, got {width} x {height}")
     p = r.numbers(4, tuple(f"param {i}" for i in range(MODELS[model])))
     fx, fy, cx, cy = (p[0], p[0], p[1], p[2]) if model in ("SIMPLE_PINHOLE", "SIMPLE_RADIAL",
                                                             "RADIAL") else p[:4]

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from typing import NamedTuple, NoReturn
 
 from qc.errors import FormatError
+from qc.exchange.tables import not_utf8
 
 
 class Record(NamedTuple):
@@ -62,8 +63,8 @@ def decode(file: str, data: bytes) -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise FormatError(file, None, f"not UTF-8 text ({exc.reason} at byte {exc.start})"
-                          ) from exc
+        bom = 3 if data.startswith(codecs.BOM_UTF8) else 0
+        raise not_utf8(file, data, exc.start + bom, exc.reason) from exc
 
 
 def check_utf8(file: str, data: bytes) -> None:
@@ -76,8 +77,7 @@ def check_utf8(file: str, data: bytes) -> None:
                            final=start + VALIDATE_CHUNK >= len(data))
         except UnicodeDecodeError as exc:
             at = exc.start + start - len(decoder.getstate()[0])
-            raise FormatError(file, None, f"not UTF-8 text ({exc.reason} at byte {at})"
-                              ) from exc
+            raise not_utf8(file, data, at, exc.reason) from exc
 
 
 def text_lines(file: str, data: bytes) -> Iterator[tuple[int, str]]:

@@ -86,3 +86,28 @@ def test_terminal_text_loses_invisible_characters() -> None:
     from qc.cli.text import clean
 
     assert clean("G\u202e1\u200b0\u2066x") == "G\ufffd1\ufffd0\ufffdx"
+
+
+def test_an_image_size_no_camera_has_is_refused_with_its_line(tmp_path: Path) -> None:
+    from tests.unit.test_formats_colmap import FIXTURE as COLMAP
+    from tests.unit.test_formats_colmap import OPTIONS as COLMAP_OPTIONS
+
+    d = _edited(COLMAP, tmp_path / "c", "cameras.txt", "1 SIMPLE_PINHOLE 6000 4000",
+                "1 SIMPLE_PINHOLE 12345678901234567890 4000")
+    with pytest.raises(FormatError, match=r"cameras\.txt:\d+: WIDTH and HEIGHT must be from 1"):
+        read_format(d, "colmap", COLMAP_OPTIONS)
+
+
+def test_a_file_that_is_not_utf8_is_refused_with_its_line(sample_block: Path,
+                                                          tmp_path: Path) -> None:
+    d = _edited(sample_block, tmp_path / "b", "image_points.csv", "1001,1001,", "1001,1001,")
+    data = (d / "image_points.csv").read_bytes().replace(b"1001,1001,", b"1001,10\xff01,", 1)
+    (d / "image_points.csv").write_bytes(data)
+    with pytest.raises(FormatError, match=r"image_points\.csv:3: not UTF-8 text \(invalid "
+                       r"start byte at byte 8 of the line\)"):
+        read_block(d)
+    b = _edited(BINGO, tmp_path / "bingo", "image.dat", "1001 -10.250", "1001 -10.250")
+    raw = (b / "image.dat").read_bytes().replace(b"1001 -10.250", b"1001 -10\xfe250", 1)
+    (b / "image.dat").write_bytes(raw)
+    with pytest.raises(FormatError, match=r"image\.dat:3: not UTF-8 text"):
+        read_format(b, "bingo", BINGO_OPTIONS)
