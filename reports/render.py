@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pwd
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -83,24 +86,46 @@ def browser() -> str:
     return found
 
 
-def browser_command(url: str, *action: str) -> list[str]:
-    """A headless Chromium command line for ``url`` (no sandbox when run as root, which
-    Chromium requires; a user-data directory of its own so runs do not share state)."""
+@contextmanager
+def browser_workdir() -> Iterator[Path]:
+    """A temporary folder for the browser's page, profile and output. As root it is made
+    under /tmp and handed to the unprivileged system account the browser runs as."""
+    root = os.geteuid() == 0
+    with tempfile.TemporaryDirectory(prefix="atqc-pdf-", dir="/tmp" if root else None) as tmp:
+        if root:
+            owner = pwd.getpwnam(_browser_account())
+            os.chown(tmp, owner.pw_uid, owner.pw_gid)
+        yield Path(tmp)
+
+
+def _browser_account() -> str:
+    from qc.database.cluster import service_account
+
+    return service_account()
+
+
+def browser_command(workdir: Path, url: str, *action: str) -> list[str]:
+    """A headless Chromium command line for ``url`` with its sandbox, a user-data directory
+    of its own in ``workdir`` (:func:`browser_workdir`) so runs share no state; as root it
+    runs as an unprivileged system account (Chromium's sandbox refuses root)."""
     command = [browser(), "--headless", "--disable-gpu", "--no-first-run",
-               "--disable-extensions", "--hide-scrollbars", *action, url]
+               "--disable-extensions", "--hide-scrollbars", f"--user-data-dir={workdir}/profile",
+               *action, url]
     if os.geteuid() == 0:
-        command.insert(1, "--no-sandbox")
+        command = ["runuser", "-u", _browser_account(), "--", "env", f"HOME={workdir}",
+                   *command]
     return command
 
 
 def html_to_pdf(html: str, timeout: float = 120.0) -> bytes:
     """The PDF of a report's HTML: headless Chromium's print-to-PDF (A4 from the style
     sheet, no header or footer; the SVG plots stay vectors)."""
-    with tempfile.TemporaryDirectory(prefix="atqc-pdf-") as tmp:
-        page, pdf = Path(tmp) / "report.html", Path(tmp) / "report.pdf"
+    with browser_workdir() as tmp:
+        page, pdf = tmp / "report.html", tmp / "report.pdf"
         page.write_text(html, encoding="utf-8")
-        command = browser_command(page.as_uri(), f"--user-data-dir={tmp}/profile",
-                                  "--no-pdf-header-footer", f"--print-to-pdf={pdf}")
+        os.chmod(page, 0o644)
+        command = browser_command(tmp, page.as_uri(), "--no-pdf-header-footer",
+                                  f"--print-to-pdf={pdf}")
         try:
             done = subprocess.run(command, capture_output=True, text=True, timeout=timeout,
                                   stdin=subprocess.DEVNULL)

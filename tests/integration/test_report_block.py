@@ -6,6 +6,7 @@ renders the HTML, and the archive gives a report back byte for byte."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import uuid
 from collections.abc import Iterator
@@ -342,19 +343,23 @@ def _has(tool: str) -> bool:
 
 def screenshot(html: str, tmp_path: Path) -> Path:
     """A headless Chromium screenshot of ``html`` (skips where Chromium is not installed)."""
-    from reports.render import PdfError, browser_command
+    from reports.render import PdfError, browser, browser_command, browser_workdir
 
     try:
-        command = browser_command("", "--window-size=1200,2400")
+        browser()
     except PdfError as exc:
         pytest.skip(f"no Chromium to render the report: {exc}")
-    page, shot = tmp_path / "report.html", tmp_path / "shot.png"
-    page.write_text(html, encoding="utf-8")
-    command[-1:] = [f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}",
-                    page.as_uri()]
-    subprocess.run(command, capture_output=True, timeout=120, stdin=subprocess.DEVNULL)
-    assert shot.is_file(), "chromium took no screenshot"
-    return shot
+    with browser_workdir() as work:
+        page, shot = work / "report.html", work / "shot.png"
+        page.write_text(html, encoding="utf-8")
+        page.chmod(0o644)
+        command = browser_command(work, page.as_uri(), "--window-size=1200,2400",
+                                  f"--screenshot={shot}")
+        subprocess.run(command, capture_output=True, timeout=120, stdin=subprocess.DEVNULL)
+        assert shot.is_file(), "chromium took no screenshot"
+        kept = tmp_path / "shot.png"
+        shutil.copyfile(shot, kept)
+    return kept
 
 
 def test_html_renders_in_a_browser(tmp_path: Path, east_en: Any) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as dt
+from pathlib import Path
 
 import pytest
 
@@ -92,3 +93,18 @@ def test_a_report_row_without_its_parameters_still_names_its_files() -> None:
 
     assert file_stem("block", {}, "en") == "block-unnamed-v0-run0-en"
     assert file_stem("period", {}, "pl") == "period-unnamed-pl"
+
+
+def test_chromium_keeps_its_sandbox_as_root_too(tmp_path: Path) -> None:
+    """Root's Chromium would need --no-sandbox: it runs as an unprivileged account instead."""
+    import os
+
+    from reports.render import PdfError, browser_command
+
+    try:
+        command = browser_command(tmp_path, "file:///x.html")
+    except PdfError:
+        pytest.skip("no chromium")
+    assert "--no-sandbox" not in command
+    if os.geteuid() == 0:
+        assert command[:3] == ["runuser", "-u", "atqc"]
