@@ -57,6 +57,29 @@ def check_out_dir(out_dir: Path, force: bool) -> None:
                                  "into it (files of the same names are replaced)")
 
 
+def uav_block(strips: int, photos_per_strip: int, seed: int, flying_height: float,
+              lever_arm: str | None, latency: float, placed: dict[str, Any]) -> Any:
+    """The design of ``atqc simulate --uav`` (:func:`solver.simulation.uav.uav_design`)."""
+    from solver.simulation.uav import UAV_PIX4D_CAMERA, uav_design
+
+    if not 10.0 <= flying_height <= 1000.0:
+        raise typer.BadParameter(f"--flying-height must be 10-1000 m, got {flying_height:g}")
+    if not (math.isfinite(latency) and abs(latency) <= 5.0):
+        raise typer.BadParameter(f"--latency must be within +-5 s, got {latency:g}")
+    arm = (0.0, 0.0, 0.0)
+    if lever_arm is not None:
+        try:
+            arm = tuple(float(v) for v in lever_arm.split(","))  # type: ignore[assignment]
+        except ValueError:
+            arm = ()  # type: ignore[assignment]
+        if len(arm) != 3 or not all(math.isfinite(v) and abs(v) <= 10 for v in arm):
+            raise typer.BadParameter(f"--lever-arm takes X,Y,Z in m (each within +-10), got "
+                                     f"{lever_arm!r}")
+    return uav_design(strips=strips, photos_per_strip=photos_per_strip, seed=seed,
+                      flying_height=flying_height, camera=UAV_PIX4D_CAMERA, lever_arm=arm,
+                      gnss_latency=latency, **placed)
+
+
 def placement(crs: str) -> dict[str, Any]:
     """The design's placement for ``--crs``: none for ``local``; for a projected CRS its
     EPSG code and the centre of its area of use (easting, northing)."""
@@ -130,6 +153,15 @@ def simulate(
     contractor: str | None = typer.Option(None, help="Contractor written into block.toml"),
     project: str | None = typer.Option(None, help="Project written into block.toml"),
     flown: str | None = typer.Option(None, help="Date flown, YYYY-MM-DD, for block.toml"),
+    uav: bool = typer.Option(False, "--uav", help="An RTK UAV block: serpentine strips flown "
+                             "as one GNSS profile with exposure times, 80/70 % overlap, a "
+                             "Pix4D-calibrated 35 mm camera, 11 GCPs and 2 check points, "
+                             "a-priori sigmas 2.5x optimistic (--scale and --camera unused)"),
+    flying_height: float = typer.Option(100.0, help="With --uav: flying height above ground, m"),
+    lever_arm: str | None = typer.Option(None, help="With --uav: the GNSS antenna's offset in "
+                                         "the camera frame, X,Y,Z m"),
+    latency: float = typer.Option(0.0, help="With --uav: camera-GNSS time offset, s (the GNSS "
+                                  "centre is where the antenna was this long after exposure)"),
 ) -> None:
     """Simulate a block design and write it in the exchange format (truth beside it)."""
     from qc.formats.options import Provenance
@@ -154,7 +186,10 @@ def simulate(
         overrides["photos_per_gcp"] = gcp_every
     if tie_points is not None:
         overrides["tie_points_per_photo"] = tie_points
-    if scale in TABLE1_SCALES:
+    if uav:
+        design = uav_block(strips, photos_per_strip, seed, flying_height, lever_arm, latency,
+                           placed)
+    elif scale in TABLE1_SCALES:
         design = design_for_scale(scale, **overrides)
     else:
         design = BlockDesign(photo_scale=float(scale), **overrides)

@@ -118,6 +118,9 @@ class BlockDesign:
     imu: bool = False
     sigma_imu_deg: float = 0.005
     lever_arm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gnss_latency: float = 0.0
+    """Camera-GNSS time offset [s]: the GNSS centre of a photo is where the antenna was this
+    long after the exposure (its velocity along the strip times the offset)."""
     exposure_interval: float = 3.0
     strip_gap: float = 120.0
     terrain_height: float = 100.0
@@ -300,6 +303,18 @@ def _apply_blunders(spec: list[tuple[str, int, int, float]],
     )
 
 
+def _velocities(flight: Flight) -> FloatArray:
+    """The velocity [m/s] of each exposure along its strip (differences of the neighbouring
+    exposures; one-sided at the strip's ends)."""
+    v = np.zeros((len(flight.eo), 3))
+    for strip in np.unique(flight.strip):
+        rows = np.flatnonzero(flight.strip == strip)
+        rows = rows[np.argsort(flight.time[rows], kind="stable")]
+        if len(rows) > 1:
+            v[rows] = np.gradient(flight.eo[rows, :3], flight.time[rows], axis=0)
+    return v
+
+
 def _approx_eo(d: BlockDesign, rng: np.random.Generator, eo: FloatArray, gnss_xyz: FloatArray,
                imu_opk: FloatArray, noise: bool) -> FloatArray:
     """Approximate EO as a contractor would derive it: GNSS position, IMU (or nominal
@@ -359,6 +374,8 @@ def simulate(design: BlockDesign, noise: bool = True) -> SimulatedBlock:
     if d.gnss:
         p = photo_profile
         antenna = eo[:, :3] + rot @ np.asarray(d.lever_arm)
+        if d.gnss_latency:
+            antenna = antenna + d.gnss_latency * _velocities(flight)
         sys_err = shift[p] + drift[p] * (flight.time - t_ref[p])[:, None] + brk_offset
         sys_err[:, 2] += d.gnss_height_offset
         sigmas["gnss"] = np.full((n, 3), d.sigma_gnss)

@@ -33,6 +33,19 @@ UAV_CAMERA = Camera(
 """A full-frame (35 mm format, 35.9 x 24.0 mm, 4.52 um pixels) camera with a 35 mm lens and
 strong radial and decentring distortion."""
 
+UAV_PIX4D_CAMERA = Camera(
+    name="p1-35mm",
+    principal_distance=35.0099,
+    principal_point=(-0.0927, -0.0767),
+    format_mm=(8192 * 0.00427246, 5460 * 0.00427246),
+    pixel_size_mm=0.00427246,
+    distortion_model="pix4d",
+    distortion={"r1": -0.0493103, "r2": 0.0186293, "r3": -0.0949126, "t1": 9.23417e-4,
+                "t2": -9.67242e-4},
+)
+"""A DJI Zenmuse P1 with its 35 mm lens as Pix4Dmapper calibrated it in a real delivery
+(8192 x 5460 pixels of 4.27 um; Pix4D's perspective lens, R1..R3, T1, T2 as delivered)."""
+
 
 def uav_design(strips: int = 15, photos_per_strip: int = 40, image_points_per_photo: float = 183,
                rays: int = 6, flying_height: float = 100.0, apriori_optimism: float = 2.5,

@@ -54,3 +54,20 @@ def test_simulate_then_adjust_without_a_database(tmp_path: Path) -> None:
     s = json.loads(atqc("adjust", str(out), "--json", "--config", str(plain)).stdout)
     assert s["parameter_selection"] is None and not any(
         t["name"].startswith("ap[") for t in s["parameters"]["tests"])
+
+
+def test_simulate_uav_writes_one_rtk_profile_with_a_pix4d_camera(tmp_path: Path) -> None:
+    import tomllib
+
+    out = tmp_path / "uav"
+    done = atqc("simulate", "--uav", "--strips", "3", "--photos-per-strip", "10",
+                "--latency", "0.1", "--lever-arm", "0.1,0,0.2", "--out", str(out))
+    assert "30 photos" in done.stdout and "30 GNSS" in done.stdout
+    meta = tomllib.loads((out / "block.toml").read_text())
+    assert [p["name"] for p in meta["gnss_profile"]] == ["P01"]
+    (camera,) = meta["camera"]
+    assert camera["distortion_model"] == "pix4d" and camera["lever_arm"] == [0.1, 0.0, 0.2]
+    assert (out / "truth").is_dir()
+    bad = atqc("simulate", "--uav", "--lever-arm", "1,2", "--out", str(tmp_path / "x"),
+               check=False)
+    assert bad.returncode != 0 and "--lever-arm takes X,Y,Z" in bad.stderr

@@ -223,3 +223,24 @@ def test_block_placed_in_epsg2180_keeps_its_geometry() -> None:
     local = nominal(dataclasses.replace(d, epsg_centre=None))
     np.testing.assert_allclose(b.image.xy, local.block.image.xy)
     np.testing.assert_allclose(b.imu.opk, t.photo_eo[:, 3:], atol=1e-12)
+
+
+def test_a_uav_block_is_one_rtk_profile_and_its_latency_moves_the_centres_along_track() -> None:
+    import numpy as np
+
+    from solver.simulation.simulate import simulate
+    from solver.simulation.uav import UAV_PIX4D_CAMERA, uav_design
+
+    design = uav_design(strips=3, photos_per_strip=8, image_points_per_photo=60, seed=4,
+                        camera=UAV_PIX4D_CAMERA)
+    plain = simulate(design)
+    late = simulate(dataclasses.replace(design, gnss_latency=0.1))
+    b = plain.block
+    assert len(b.profiles) == 1 and set(b.photo_profile) == {0}
+    assert np.all(np.isfinite(b.photo_time)) and b.cameras[0].distortion_model == "pix4d"
+    moved = late.block.gnss.xyz - b.gnss.xyz
+    eo, t = plain.truth.photo_eo, b.photo_time
+    i = 3  # a photo inside the first strip: its velocity is the central difference
+    velocity = (eo[i + 1, :3] - eo[i - 1, :3]) / (t[i + 1] - t[i - 1])
+    np.testing.assert_allclose(moved[i], 0.1 * velocity, rtol=1e-9, atol=1e-12)
+    assert 0.5 < float(np.linalg.norm(moved[i])) < 2.0  # 0.1 s of a UAV's 5-20 m/s
