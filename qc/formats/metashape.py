@@ -244,8 +244,7 @@ class _Builder:
             kind = "control" if r.flag("enabled", True) else "check"
             self.origins.add("control", len(rows), r.file, r.line)
             rows.append(ControlRow(m.label, kind, r.number("x"), r.number("y"), r.number("z"),
-                                   "full", r.optional("sx"), r.optional("sy"), r.optional("sz"),
-                                   "control"))
+                                   "full", *_accuracies(r), "control"))
         return tuple(rows)
 
     def _gnss(self, cameras: list[Camera]) -> tuple[GnssRow, ...]:
@@ -326,8 +325,16 @@ def _reference(c: Node) -> tuple[float, float, float, float | None, float | None
     r = c.find("reference")
     if r is None or not r.flag("enabled", True) or not {"x", "y", "z"} <= set(r.attrib):
         return None
-    return (r.number("x"), r.number("y"), r.number("z"), r.optional("sx"), r.optional("sy"),
-            r.optional("sz"))
+    return (r.number("x"), r.number("y"), r.number("z"), *_accuracies(r))
+
+
+def _accuracies(r: Node) -> tuple[float | None, float | None, float | None]:
+    """The X, Y, Z accuracies of a ``<reference>``: ``sx``, ``sy``, ``sz``, or the shared
+    ``sxy`` (X and Y) and ``sxyz`` (all three) that Metashape writes when they are equal."""
+    def first(*keys: str) -> float | None:
+        return next((r.number(k) for k in keys if k in r.attrib), None)
+
+    return first("sx", "sxy", "sxyz"), first("sy", "sxy", "sxyz"), first("sz", "sxyz")
 
 
 def _similarity(t: Transform) -> np.ndarray:

@@ -286,3 +286,21 @@ def test_random_corruptions_are_refused_or_read(change: tuple[str, str, int, int
         except (MissingOptionError, OptionError):
             return
         assert all(math.isfinite(r.x_mm) and math.isfinite(r.y_mm) for r in b.image_points)
+
+
+def test_shared_accuracy_attributes_are_read(tmp_path: Path) -> None:
+    """Metashape writes one ``sxyz`` (or ``sxy`` and ``sz``) when the axes' accuracies are
+    equal, as a real camera reference quoted by open-forest-observatory/geograypher shows."""
+    d = Path(shutil.copytree(FIXTURE, tmp_path / "ms"))
+    xml = d / "cameras.xml"
+    text = xml.read_text()
+    text = text.replace('z="230.75" enabled="true"/>',
+                        'z="230.75" sxyz="0.062" enabled="true"/>', 1)
+    text = text.replace('z="131.0" enabled="false"/>', 'z="131.0" sxy="0.01" sz="0.03" '
+                        'enabled="false"/>', 1)
+    xml.write_text(text)
+    b = read(d)
+    (g,) = [g for g in b.gnss if g.x == 544240.5]
+    assert (g.sigma_x, g.sigma_y, g.sigma_z) == (0.062, 0.062, 0.062)
+    (c,) = [c for c in b.control if c.z == 131.0]
+    assert (c.sigma_x, c.sigma_y, c.sigma_z) == (0.01, 0.01, 0.03)
