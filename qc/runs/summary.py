@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from solver.block import Block
-from solver.reliability.gnss_stage import GnssStage
+from solver.reliability.gnss_stage import GnssStage, ModelChoice
 from solver.reliability.quality import QualityControlResult
 from solver.reliability.result import ComponentStatistics, GroupStatistics, ReliabilityResult
 
@@ -112,7 +112,9 @@ def summary(name: str, qc: QualityControlResult, gnss: GnssStage | None = None,
 def gnss_check_summary(stage: GnssStage, block: Block) -> dict[str, Any]:
     """The GNSS check stage: status (applied / clean / skipped) and reason, the photo-only
     sigma0, its notes (also among the run's warnings), the centres left out, the profile
-    parts and every finding (m, drift m/s)."""
+    parts, every finding (m, drift m/s) and per profile the model chosen and why (with an
+    accepted time offset [s] or lever arm [m, camera frame], and whether the run's GNSS
+    centres were corrected by it)."""
     ids = block.photo_ids
     check = stage.check
     return {
@@ -132,6 +134,33 @@ def gnss_check_summary(stage: GnssStage, block: Block) -> dict[str, Any]:
                                 if f.sigma is not None else None),
                       "test_value": num(f.test_value), "action": f.action}
                      for f in stage.findings],
+        "models": [_model_choice(m) for m in stage.models],
+    }
+
+
+def _estimate(t: Any, axes: str) -> dict[str, Any] | None:
+    """An accepted time offset (axes "t") or lever arm ("xyz"): value and sigma per axis."""
+    if t is None:
+        return None
+    return {"value": {a: num(v) for a, v in zip(axes, t.value, strict=True)},
+            "sigma": {a: num(v) for a, v in zip(axes, t.sigma, strict=True)},
+            "statistic": num(t.statistic)}
+
+
+def _model_choice(m: ModelChoice) -> dict[str, Any]:
+    """A profile's chosen model: name, reason, motion estimates and tests."""
+    latency = _estimate(m.latency, "t")
+    return {
+        "profile": m.profile, "model": m.chosen, "reason": m.reason,
+        "latency_s": None if latency is None else {"value": latency["value"]["t"],
+                                                   "sigma": latency["sigma"]["t"]},
+        "lever_arm_m": _estimate(m.lever_arm, "xyz"),
+        "corrected": ("GNSS centres corrected by -v*dt / -R*dl before the adjustment"
+                      if m.corrected else None),
+        "alternating_steps": m.alternating,
+        "motion_tests": [{"kind": t.kind, "w_shift_only": num(t.w),
+                          "component": "xyz"[t.component] if t.component >= 0 else None,
+                          "accepted_w": num(t.accepted_w)} for t in m.tests],
     }
 
 

@@ -12,19 +12,31 @@ its a-priori sigmas does not make the comparison stricter).
 Per profile:
 
 - **data snooping** from the shift-only model ``d = H theta + e`` (generalised least
-  squares, ``theta = (H^T C^-1 H)^-1 H^T C^-1 d``) over three kinds of one-component
-  alternative c: a **gross error** of one centre, a **change of the shift** from one centre on
-  (the profile must be split there), a **drift** ``g (t - t_mean)``. Baarda's
-  ``w = c^T C^-1 e / sqrt(c^T C^-1 Q_ee C^-1 c)``; the alternative with the largest
-  ``|w| > 3.29`` is accepted (the centre left out, a shift or the drift added) and the test
-  repeated until none is left;
+  squares, ``theta = (H^T C^-1 H)^-1 H^T C^-1 d``) over these one-component alternatives c:
+  a **gross error** of one centre, a **change of the shift** from one centre on (the profile
+  must be split there), a **drift** ``g (t - t_mean)`` and, where the exposure times are
+  known, the antenna's motion (:mod:`solver.reliability.gnss_motion`): a camera-GNSS **time
+  offset** (c = the antenna velocity v_i per centre, from the photo-only X and the times,
+  d = H theta + c dt + e) and a **lever arm** error (c = R_i e_a per camera axis a, R_i the
+  photo-only rotation). Baarda's ``w = c^T C^-1 e / sqrt(c^T C^-1 Q_ee C^-1 c)``; the
+  alternative with the largest ``|w| > 3.29`` is accepted (the centre left out, a shift, the
+  drift, dt or the three components of dl added) and the test repeated until none is left.
+  The lever arm is tested axis by axis, not by the joint T = e^T C^-1 A (A^T Q A)^-1 A^T C^-1
+  e / 3: its error is usually one axis (an antenna height, an offset along the flight), which
+  the joint test dilutes, and every alternative then competes by the same |w| at the same
+  alpha0 (the drift's way). Steps that flip with the flight direction are one time offset
+  (or lever arm) in the model, so its w collects every turn and beats any single split:
+  it is accepted instead of a chain of splits. When splits are accepted all the same
+  (no exposure times, or another cause) and 3 or more at turns have one sign along the new
+  flight direction, the check says so (``alternating``) and names the causes;
 - **shift and drift** of the final model, each component tested on its own:
   ``t = theta_j / sigma_j``, significant when ``|t|`` exceeds the two-sided critical value at
   ``alpha`` (default 0.1 %, 3.29, as the w-test's alpha0; one-dimensional, because an offset
   is usually one component, e.g. a wrong antenna height, which a joint chi-square test of the
   three would dilute);
 - **recommended model**: "shift+drift" when the drift is significant, else "shift" when the
-  shift is (or the profile has a change of shift), else "none";
+  shift is (or the profile has a change of shift), else "none"; the **chosen** model adds
+  "+latency" / "+lever-arm" where they were accepted ("shift+latency", ...), with the reason;
 - the method's **neighbour test**, reported: the difference of the distances between
   neighbouring centres, ``D_k = |G_k+1 - G_k| - |X_k+1 - X_k|``, with
   ``sigma_D^2 = u^T C_dd u`` (u the unit baseline, C_dd the covariance of d_k+1 - d_k),
@@ -55,7 +67,26 @@ from solver.errors import BlockError, DatumDefectError
 from solver.geometry import rotation_matrix
 from solver.normals.factor import cholesky
 from solver.reliability.gnss_covariance import KeptOffsets, OffsetCovariance, SparseOffsets
-from solver.reliability.gnss_gls import MIN_DRIFT_CENTRES, SnoopModel, gls_fit, w_tests
+from solver.reliability.gnss_gls import (
+    MIN_DRIFT_CENTRES,
+    GlsFit,
+    MotionColumns,
+    SnoopModel,
+    gls_fit,
+    w_tests,
+)
+from solver.reliability.gnss_motion import (
+    AlternatingSteps,
+    Found,
+    MotionTest,
+    alternating,
+    chosen_model,
+    directions,
+    lever_columns,
+    motion_tests,
+    reason,
+    velocities,
+)
 from solver.reliability.gnss_neighbours import (
     NEIGHBOUR_CRITICAL,
     NeighbourFinding,
@@ -148,7 +179,14 @@ class ProfileCheck:
     ``neighbours`` the method's distance tests, ``vectors`` the vector neighbour tests and
     ``vector_findings`` their classification (:mod:`solver.reliability.gnss_neighbours`,
     reported: the snooping decides); ``variance_factor`` e^T C^-1 e / redundancy of the
-    recommended model."""
+    recommended model.
+
+    The antenna's motion (:mod:`solver.reliability.gnss_motion`): ``latency`` the time
+    offset dt [s] (1,) and ``lever_arm`` dl [m, camera frame] (3,) when snooping accepted
+    them, ``motion_tests`` their w against the shift-only model, ``alternating`` the finding
+    of steps alternating with the flight direction, ``chosen`` the model ("shift",
+    "shift+drift", "shift+latency", ...) and the ``reason``, ``correction`` (k, 3) [m] the
+    accepted dt and dl's offsets v_i dt + R_i dl (None: none accepted)."""
 
     profile: int
     name: str
@@ -164,6 +202,13 @@ class ProfileCheck:
     recommended: ProfileModel
     vectors: tuple[VectorNeighbour, ...] = ()
     vector_findings: tuple[NeighbourFinding, ...] = ()
+    latency: ModelTest | None = None
+    lever_arm: ModelTest | None = None
+    motion_tests: tuple[MotionTest, ...] = ()
+    alternating: AlternatingSteps | None = None
+    chosen: str = ""
+    reason: str = ""
+    correction: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -177,6 +222,9 @@ class GnssCheckResult:
     warnings: tuple[str, ...]
     w_critical: float = W_CRITICAL
     neighbour_critical: float = NEIGHBOUR_CRITICAL
+    corrected_xyz: FloatArray | None = None
+    """The GNSS centres (block frame, every row) less the accepted time offsets' and lever
+    arms' offsets; None when none was accepted."""
 
 
 def photo_only_adjustment(block: Block, config: AdjustmentConfig | None = None
@@ -209,10 +257,25 @@ def check_gnss_profiles(block: Block, config: AdjustmentConfig | None = None,
             warnings.append(f"profile {prof.name}: {len(rows)} GNSS centre(s), not checked")
             continue
         cov = _offset_covariance(block, res, rows, system)
+        opk = res.state.eo[block.gnss.photo[rows], 3:]
         checks.append(_check_profile(block, p, rows, g_local[rows], antenna[rows], cov,
-                                     critical, w_critical, neighbour_critical))
+                                     critical, w_critical, neighbour_critical, opk))
     return GnssCheckResult(tuple(checks), float(res.sigma0), alpha, tuple(warnings),
-                           w_critical, neighbour_critical)
+                           w_critical, neighbour_critical,
+                           _corrected(block, res, g_local, checks))
+
+
+def _corrected(block: Block, res: AdjustmentResult, g_local: FloatArray,
+               checks: list[ProfileCheck]) -> FloatArray | None:
+    """The GNSS centres less the accepted motion offsets (None: nothing accepted)."""
+    fixed = [(_profile_rows(block, c.profile), c.correction) for c in checks
+             if c.correction is not None]
+    if not fixed:
+        return None
+    xyz = block.gnss.xyz.copy()
+    for rows, corr in fixed:
+        xyz[rows] = res.frame.from_local(g_local[rows] - corr)
+    return np.asarray(xyz, dtype=np.float64)
 
 
 def _profile_rows(block: Block, p: int) -> IntArray:
@@ -254,24 +317,33 @@ def _offset_covariance(block: Block, res: AdjustmentResult, rows: IntArray,
 
 
 def _snoop(d: FloatArray, c: OffsetCovariance, times: FloatArray, drift_ok: bool,
-           w_critical: float = W_CRITICAL
-           ) -> tuple[SnoopModel, list[tuple[str, int, int, float]], KeptOffsets]:
-    """Data snooping from the shift-only model over three alternatives: a blunder (its
-    centre is left out), a change of the shift (a shift from there on is added), a drift
-    (added); the one with the largest |w| > ``w_critical`` is accepted, until none is left or
-    the model would have 3 or fewer redundant observations. Returns the final model, what
-    was found (kind, position, component, w) and C restricted to the centres kept."""
+           w_critical: float = W_CRITICAL) -> tuple[SnoopModel, Found, KeptOffsets]:
+    """:func:`_snooped` without the motion alternatives: the final model, what was found
+    and C restricted to the centres kept."""
+    model, found, kept, _ = _snooped(d, c, times, drift_ok, w_critical)
+    return model, found, kept
+
+
+def _snooped(d: FloatArray, c: OffsetCovariance, times: FloatArray, drift_ok: bool,
+             w_critical: float = W_CRITICAL, motion: MotionColumns | None = None
+             ) -> tuple[SnoopModel, Found, KeptOffsets, tuple[MotionTest, ...]]:
+    """Data snooping from the shift-only model over five alternatives: a blunder (its
+    centre is left out), a change of the shift (a shift from there on is added), a drift, a
+    time offset and a lever arm of ``motion`` (added); the one with the largest
+    |w| > ``w_critical`` is accepted, until none is left or the model would have 3 or fewer
+    redundant observations. Returns the final model, what was found (kind, position,
+    component, w), C restricted to the centres kept and the motion alternatives' tests."""
     model = SnoopModel(tuple(range(len(times))), (), False)
-    found: list[tuple[str, int, int, float]] = []
+    found: Found = []
     kept = c.kept(np.ones(len(times), dtype=bool))
-    while True:
-        if 3 * len(model.kept) - model.parameters <= 3:
-            return model, found, kept
-        fit = gls_fit(d, kept, model, times)
-        w, what = w_tests(fit, kept, model, times, drift_ok)
+    first: list[tuple[FloatArray, list[tuple[str, int, int]]]] = []
+    while 3 * len(model.kept) - model.parameters > 3:
+        fit = gls_fit(d, kept, model, times, motion)
+        w, what = w_tests(fit, kept, model, times, drift_ok, motion)
+        first = first or [(w, what)]
         best = int(np.argmax(np.abs(w)))
         if not abs(w[best]) > w_critical:
-            return model, found, kept
+            break
         kind, pos, comp = what[best]
         found.append((kind, pos, comp, float(w[best])))
         if kind == "gross":
@@ -282,7 +354,12 @@ def _snoop(d: FloatArray, c: OffsetCovariance, times: FloatArray, drift_ok: bool
         elif kind == "split":
             model = replace(model, steps=tuple(sorted((*model.steps, pos))))
         else:
-            model = replace(model, drift=True)
+            model = replace(model, drift=model.drift or kind == "drift",
+                            latency=model.latency or kind == "latency",
+                            lever=model.lever or kind == "lever")
+    return model, found, kept, motion_tests(motion is not None and motion.velocity is not None,
+                                          motion is not None and motion.lever is not None,
+                                          first, found)
 
 
 def _test(value: FloatArray, cov: FloatArray, critical: float) -> ModelTest:
@@ -305,31 +382,65 @@ def _neighbours(photos: IntArray, g: FloatArray, x: FloatArray, diag: FloatArray
 
 
 def _final_fits(flat: FloatArray, kept: KeptOffsets, model: SnoopModel, times: FloatArray,
-                drift_ok: bool, critical: float) -> tuple[Any, ModelTest, ModelTest | None]:
+                drift_ok: bool, critical: float, motion: MotionColumns | None = None
+                ) -> tuple[GlsFit, ModelTest, ModelTest | None]:
     """The fit of the final model, its shift test and the drift test (of the model itself,
     or of the model with a drift added when snooping did not add one)."""
-    chosen = gls_fit(flat, kept, model, times)
+    chosen = gls_fit(flat, kept, model, times, motion)
     shift = _test(chosen.theta[:3], chosen.cov[:3, :3], critical)
     drift = None
     if model.drift:
         drift = _test(chosen.theta[3:6], chosen.cov[3:6, 3:6], critical)
     elif drift_ok and len(model.kept) >= MIN_DRIFT_CENTRES:
-        with_drift = gls_fit(flat, kept, replace(model, drift=True), times)
+        with_drift = gls_fit(flat, kept, replace(model, drift=True), times, motion)
         drift = _test(with_drift.theta[3:6], with_drift.cov[3:6, 3:6], critical)
     return chosen, shift, drift
 
 
+def _motion_columns(x: FloatArray, times: FloatArray, opk: FloatArray | None
+                    ) -> MotionColumns | None:
+    """The time offset's and lever arm's columns of a profile with exposure times (its
+    antenna positions ``x``, attitudes ``opk``); None without times."""
+    if opk is None or not (np.all(np.isfinite(times)) and np.ptp(times) > 0
+                           and len(x) >= MIN_DRIFT_CENTRES):
+        return None
+    return MotionColumns(velocities(x, times).ravel(), lever_columns(opk))
+
+
+def _motion_estimates(chosen: GlsFit, model: SnoopModel, motion: MotionColumns | None,
+                      critical: float) -> tuple[ModelTest | None, ModelTest | None,
+                                                FloatArray | None]:
+    """The accepted time offset and lever arm tests, and their offsets (k, 3) per centre."""
+    if motion is None or not (model.latency or model.lever):
+        return None, None, None
+    at = 3 + 3 * model.drift + 3 * len(model.steps)
+    cols = np.hstack([v for _, v in motion.columns(model)])
+    part = slice(at, at + cols.shape[1])
+    correction = (cols @ chosen.theta[part]).reshape(-1, 3)
+    latency = lever = None
+    if model.latency:
+        latency = _test(chosen.theta[at : at + 1], chosen.cov[at : at + 1, at : at + 1],
+                        critical)
+        at += 1
+    if model.lever:
+        lever = _test(chosen.theta[at : at + 3], chosen.cov[at : at + 3, at : at + 3],
+                      critical)
+    return latency, lever, np.asarray(correction, dtype=np.float64)
+
+
 def _check_profile(block: Block, p: int, rows: IntArray, g: FloatArray, x: FloatArray,
                    c: OffsetCovariance, critical: float, w_critical: float,
-                   neighbour_critical: float) -> ProfileCheck:
+                   neighbour_critical: float, opk: FloatArray | None = None) -> ProfileCheck:
     photos = block.gnss.photo[rows]
     times = block.photo_time[photos]
     d = g - x
     flat = d.ravel()
     drift_ok = bool(np.all(np.isfinite(times)) and np.ptp(times) > 0
                     and len(rows) >= MIN_DRIFT_CENTRES)
-    model, found, kept = _snoop(flat, c, times, drift_ok, w_critical)
-    chosen, shift, drift = _final_fits(flat, kept, model, times, drift_ok, critical)
+    motion = _motion_columns(x, times, opk)
+    model, found, kept, tests = _snooped(flat, c, times, drift_ok, w_critical, motion)
+    chosen, shift, drift = _final_fits(flat, kept, model, times, drift_ok, critical, motion)
+    latency, lever, correction = _motion_estimates(chosen, model, motion, critical)
     recommended: ProfileModel = ("shift+drift" if model.drift or (drift and drift.significant)
                                  else "shift" if shift.significant or model.steps else "none")
     first = 6 if model.drift else 3
@@ -342,8 +453,21 @@ def _check_profile(block: Block, p: int, rows: IntArray, g: FloatArray, x: Float
                          np.sqrt(np.diag(chosen.cov))[first + 3 * k : first + 3 * k + 3])
                    for kind, pos, comp, w in found if kind == "split"
                    for k in [model.steps.index(pos)])
+    name = block.profiles[p].name
+    jumps = [(chosen.theta[first + 3 * k : first + 3 * k + 3],
+              chosen.cov[first + 3 * k : first + 3 * k + 3, first + 3 * k : first + 3 * k + 3])
+             for k in range(len(model.steps))]
+    alt = alternating(name, list(model.steps), jumps, photos, directions(x, times),
+                      tests or _untested(), w_critical)
     return ProfileCheck(
-        p, block.profiles[p].name, block.profiles[p].model, photos, d, shift, drift, gross,
+        p, name, block.profiles[p].model, photos, d, shift, drift, gross,
         splits, _neighbours(photos, g, x, diag, nxt),
         chosen.omega / chosen.redundancy if chosen.redundancy > 0 else None, recommended,
-        vectors, classify(vectors))
+        vectors, classify(vectors), latency, lever, tests, alt,
+        chosen_model(recommended, model.latency, model.lever),
+        reason(len(model.steps), model.drift, found, shift, drift, latency, lever,
+               w_critical), correction)
+
+
+def _untested() -> tuple[MotionTest, ...]:
+    return (MotionTest("latency", None, -1, None), MotionTest("lever", None, -1, None))

@@ -8,6 +8,10 @@
   parent's model (its override in ``[adjustment.gnss.profiles]`` applies to the parts; a
   parent without a shift gets one per part, since a step means the shift is not zero);
 - every **gross** centre's GNSS row is left out of the adjustment (the archive keeps it);
+- an accepted camera-GNSS **time offset** dt (or **lever arm** dl) is applied to the GNSS
+  observations, not to the adjustment's unknowns: every centre of the profile is corrected
+  by -v_i dt (-R_i dl) before the QC run adjusts it (v_i the velocity, R_i the rotation of
+  the photo-only run), and the run's notes say so;
 - significant shifts and drifts are findings only (the profile models are the run's).
 
 The data snooping decides; the vector neighbour test's classification is reported beside it
@@ -31,9 +35,11 @@ from solver.errors import DatumDefectError, SolverError
 from solver.reliability.gnss_check import (
     W_CRITICAL,
     GnssCheckResult,
+    ModelTest,
     ProfileCheck,
     check_gnss_profiles,
 )
+from solver.reliability.gnss_motion import MotionTest
 from solver.reliability.gnss_neighbours import NEIGHBOUR_CRITICAL
 
 NO_GNSS = "no GNSS centres"
@@ -71,11 +77,30 @@ class ProfilePart:
 
 
 @dataclass(frozen=True)
+class ModelChoice:
+    """The model the check chose for a profile: ``chosen`` ("shift", "shift+drift",
+    "shift+latency", ...) and the ``reason``; the accepted ``latency`` dt [s] and
+    ``lever_arm`` dl [m, camera frame] (``ModelTest`` or None), ``corrected`` whether the
+    run's GNSS observations were corrected by them, ``alternating`` the finding of steps
+    that alternate with the flight direction (None: none) and ``tests`` the motion tests."""
+
+    profile: str
+    chosen: str
+    reason: str
+    latency: ModelTest | None
+    lever_arm: ModelTest | None
+    corrected: bool
+    alternating: str | None
+    tests: tuple[MotionTest, ...]
+
+
+@dataclass(frozen=True)
 class GnssStage:
     """The stage's outcome: ``status`` "applied" (the block changed), "clean" (checked,
     nothing to change) or "skipped" (with the ``reason``); the ``check`` itself, the
     ``findings``, the ``parts`` of the split profiles, ``kept_rows`` (the GNSS rows of the
-    delivered block that the run adjusts), ``notes`` for the run's warnings, ``seconds``."""
+    delivered block that the run adjusts), ``notes`` for the run's warnings, ``seconds``,
+    and per profile the ``models`` chosen and why."""
 
     status: str
     reason: str | None
@@ -85,6 +110,7 @@ class GnssStage:
     kept_rows: IntArray
     notes: tuple[str, ...]
     seconds: float
+    models: tuple[ModelChoice, ...] = ()
 
     @property
     def left_out(self) -> int:
@@ -127,19 +153,23 @@ def gnss_check_stage(block: Block, config: AdjustmentConfig | None = None,
         return skipped(f"the adjustment without GNSS failed: {exc}")
     corrected, new_cfg, kept, parts = corrected_block(block, cfg, check)
     findings = tuple(f for p in check.profiles for f in _findings(block, cfg, p))
-    changed = len(kept) < len(all_rows) or len(corrected.profiles) > len(block.profiles)
+    changed = (len(kept) < len(all_rows) or len(corrected.profiles) > len(block.profiles)
+               or check.corrected_xyz is not None)
+    models = tuple(_choice(p) for p in check.profiles)
     notes = tuple(_note(block, f) for f in findings
                   if f.test == "snooping" and f.kind in ("gross", "step")) + tuple(
+        n for m in models for n in _motion_notes(m)) + tuple(
         f"GNSS check: {w}" for w in check.warnings)
     return corrected, new_cfg, GnssStage("applied" if changed else "clean", None, check,
                                          findings, parts, kept, notes,
-                                         time.perf_counter() - t0)
+                                         time.perf_counter() - t0, models)
 
 
 def corrected_block(block: Block, config: AdjustmentConfig, check: GnssCheckResult
                     ) -> tuple[Block, AdjustmentConfig, IntArray, tuple[ProfilePart, ...]]:
-    """``block`` with its profiles split where the check found a step and the gross
-    centres' GNSS rows left out; the configuration with the parts' models; the kept rows."""
+    """``block`` with its profiles split where the check found a step, the gross centres'
+    GNSS rows left out and the accepted time offsets and lever arms taken off the GNSS
+    centres; the configuration with the parts' models; the kept rows."""
     profiles = list(block.profiles)
     photo_profile = block.photo_profile.copy()
     overrides = dict(config.gnss.profile_models)
@@ -167,7 +197,8 @@ def corrected_block(block: Block, config: AdjustmentConfig, check: GnssCheckResu
                 parts.append(ProfilePart(p.name, name, model, int(members[0]), centres))
     kept = np.flatnonzero(~np.isin(block.gnss.photo, list(gross))).astype(np.int64)
     g = block.gnss
-    gnss = replace(g, photo=g.photo[kept], xyz=g.xyz[kept], sigma=g.sigma[kept],
+    xyz = g.xyz if check.corrected_xyz is None else check.corrected_xyz
+    gnss = replace(g, photo=g.photo[kept], xyz=xyz[kept], sigma=g.sigma[kept],
                    group=g.group[kept])
     new_cfg = replace(config, gnss=replace(config.gnss,
                                            profile_models=tuple(sorted(overrides.items()))))
@@ -211,3 +242,28 @@ def _note(block: Block, f: Finding) -> str:
     part = f.action.split(": ", 1)[1]
     return (f"GNSS check: profile {f.profile} changes its shift at photo {photo} ({size}): "
             f"split there, its centres from {photo} on adjusted as profile {part}")
+
+
+def _choice(p: ProfileCheck) -> ModelChoice:
+    return ModelChoice(p.name, p.chosen, p.reason, p.latency, p.lever_arm,
+                       p.correction is not None,
+                       p.alternating.text if p.alternating is not None else None,
+                       p.motion_tests)
+
+
+def _motion_notes(m: ModelChoice) -> list[str]:
+    """The run's notes of a profile's accepted time offset, lever arm, alternating steps."""
+    out = []
+    if m.latency is not None:
+        out.append(f"GNSS check: profile {m.profile} has a camera-GNSS time offset of "
+                   f"{m.latency.value[0]:+.4f} +- {m.latency.sigma[0]:.4f} s: its GNSS "
+                   "centres corrected by -v*dt before the adjustment (model "
+                   f"{m.chosen})")
+    if m.lever_arm is not None:
+        dl = ", ".join(f"{v:+.3f}" for v in m.lever_arm.value)
+        out.append(f"GNSS check: profile {m.profile} has a lever arm error of ({dl}) m "
+                   "(camera frame): its GNSS centres corrected by -R*dl before the "
+                   f"adjustment (model {m.chosen})")
+    if m.alternating is not None:
+        out.append(f"GNSS check: {m.alternating}")
+    return out
