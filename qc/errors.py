@@ -17,7 +17,13 @@ class DatabaseError(AtqcError):
 
 class DatabaseUnavailable(DatabaseError):
     """The database cannot be reached or cannot take the change now (connection lost, server
-    shutting down, disk full): the same operation may succeed later."""
+    shutting down): the same operation may succeed later."""
+
+
+class DiskFullError(DatabaseError):
+    """The database's disk (or the disk a file is written to) is full: nothing of the
+    operation was kept; the same operation succeeds once space is freed. Not
+    :class:`DatabaseUnavailable`: a full disk is not waited for, it is reported."""
 
 
 class AdjustmentError(AtqcError):

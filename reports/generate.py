@@ -68,24 +68,36 @@ def period_report(conn: psycopg.Connection, where: PeriodFilter, spec: Acceptanc
                            file_stem("period", params, lang.code))
 
 
-def _write_atomically(path: Path, data: bytes) -> None:
+def _written_beside(path: Path, data: bytes) -> Path:
+    """``data`` written to a new hidden file beside ``path`` (removed when the write fails;
+    an error names ``path``, e.g. a full disk's ``ENOSPC``)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
         raise
+    return Path(tmp)
 
 
 def write_files(out: Path, stem: str, html: bytes, pdf: bytes) -> tuple[Path, Path]:
-    """Write ``stem.html`` and ``stem.pdf`` into folder ``out`` (created when missing); each
-    file appears whole or not at all."""
+    """Write ``stem.html`` and ``stem.pdf`` into folder ``out`` (created when missing): both
+    are written in full before either is renamed into place, so a failed write (a full disk)
+    leaves neither."""
     out.mkdir(parents=True, exist_ok=True)
     paths = out / f"{stem}.html", out / f"{stem}.pdf"
-    _write_atomically(paths[0], html)
-    _write_atomically(paths[1], pdf)
+    written: list[Path] = []
+    try:
+        for path, data in zip(paths, (html, pdf), strict=True):
+            written.append(_written_beside(path, data))
+        for tmp, path in zip(written, paths, strict=True):
+            os.replace(tmp, path)
+    finally:
+        for tmp in written:
+            tmp.unlink(missing_ok=True)
     return paths
 
 

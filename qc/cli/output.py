@@ -62,8 +62,8 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def reports_errors(func: F) -> F:
-    """Print an :class:`AtqcError` (or a database that cannot be reached) as one line on
-    stderr and exit 1 (no traceback)."""
+    """Print an :class:`AtqcError` (or a database that cannot be reached, or a full disk) as
+    one line on stderr and exit 1 (no traceback)."""
 
     @wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -72,9 +72,9 @@ def reports_errors(func: F) -> F:
         except AtqcError as exc:
             error(str(exc))
         except Exception as exc:
-            from qc.database.connection import unreachable
+            from qc.database.connection import reportable
 
-            reason = unreachable(exc)
+            reason = reportable(exc)
             if reason is None:
                 raise
             error(str(reason))

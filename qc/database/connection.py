@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import re
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
@@ -11,9 +13,14 @@ from typing import Any, TypeVar
 import psycopg
 
 from qc.database.cluster import database_url
-from qc.errors import DatabaseError, DatabaseUnavailable, ImmutableError
+from qc.errors import AtqcError, DatabaseError, DatabaseUnavailable, DiskFullError, ImmutableError
 
 IMMUTABLE_SQLSTATE = "AQ001"
+DISK_FULL_SQLSTATE = "53100"
+DISK_FULL_SIGNS = ("no space left on device", "could not write init file")
+"""What PostgreSQL's message says when it cannot write for want of space (any case): its
+``ENOSPC`` text, or a session that could not start (the relation cache's init file, written
+without an errno)."""
 
 
 def url_with(url: str, database: str | None = None, user: str | None = None) -> str:
@@ -67,15 +74,69 @@ def redacted(url: str) -> str:
     return libpq_url(text) if not url.startswith(URL_SCHEMES[0]) else text
 
 
-def unreachable(exc: BaseException) -> DatabaseUnavailable | None:
+def unreachable(exc: BaseException) -> DatabaseError | None:
     """The :class:`DatabaseUnavailable` for an exception of psycopg or SQLAlchemy that
-    means the server cannot be reached (None for any other exception)."""
+    means the server cannot be reached (a :class:`DiskFullError` when it cannot start a
+    session for want of space; None for any other exception)."""
     from sqlalchemy.exc import OperationalError
 
     cause = exc.orig if isinstance(exc, OperationalError) else exc
     if not isinstance(cause, psycopg.OperationalError):
         return None
-    return DatabaseUnavailable(unavailable_message(str(cause)))
+    return disk_full(cause) or DatabaseUnavailable(unavailable_message(str(cause)))
+
+
+def reportable(exc: BaseException) -> AtqcError | None:
+    """The one-line atqc error for an exception no layer translated: a full disk (the
+    database's, or a file's ``ENOSPC``) or a database that cannot be reached; None for any
+    other exception."""
+    return disk_full(exc) or unreachable(exc)
+
+
+def disk_full(exc: BaseException) -> DiskFullError | None:
+    """The :class:`DiskFullError` for a database error of a full disk (SQLSTATE 53100, or
+    one of :data:`DISK_FULL_SIGNS`: a PANIC, a session that cannot start) or a file write
+    that found no space (``ENOSPC``); None for any other exception."""
+    from sqlalchemy.exc import DBAPIError
+
+    cause = exc.orig if isinstance(exc, DBAPIError) else exc
+    if isinstance(cause, psycopg.Error):
+        reason = server_reason(cause)
+        if cause.sqlstate == DISK_FULL_SQLSTATE or _says_disk_full(reason):
+            return DiskFullError(disk_full_message(reason))
+        return None
+    if isinstance(cause, OSError) and cause.errno == errno.ENOSPC:
+        where = f" writing {cause.filename}" if cause.filename else ""
+        return DiskFullError(f"the disk is full (No space left on device{where}): nothing "
+                             "was stored; free space and run the command again")
+    return None
+
+
+def _says_disk_full(reason: str) -> bool:
+    text = reason.lower()
+    return any(sign in text for sign in DISK_FULL_SIGNS)
+
+
+def server_reason(exc: psycopg.Error) -> str:
+    """The server's own message of ``exc`` on one line (its primary message, else the last
+    line of the error without libpq's ``FATAL:`` prefix)."""
+    primary = exc.diag.message_primary
+    if primary:
+        return one_line(primary)
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    last = lines[-1] if lines else "no reason given"
+    return re.sub(r"^.*\b(?:FATAL|PANIC|ERROR):\s+", "", last)
+
+
+def disk_full_message(reason: str) -> str:
+    """What to say when the database's disk is full."""
+    return (f"the database's disk is full (PostgreSQL: {reason}): nothing was stored; free "
+            "space and run the command again")
+
+
+def one_line(text: str) -> str:
+    """``text`` with its lines joined by spaces."""
+    return " ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
 def unavailable_message(reason: str, url: str | None = None) -> str:
@@ -116,7 +177,8 @@ def connect(url: str | None = None) -> Iterator[psycopg.Connection]:
     try:
         conn = psycopg.connect(conninfo(url))
     except psycopg.OperationalError as exc:
-        raise DatabaseUnavailable(unavailable_message(str(exc), url)) from exc
+        full = disk_full(exc)
+        raise full or DatabaseUnavailable(unavailable_message(str(exc), url)) from exc
     try:
         with conn.transaction():
             yield conn
@@ -132,7 +194,8 @@ T = TypeVar("T")
 def with_retry(url: str, work: Callable[[psycopg.Connection], T], patience: float = 600.0,
                log: Callable[[str], None] = print) -> T:
     """``work(conn)`` in one transaction; while the database is unavailable (connection lost,
-    server restarting, disk full) it is retried with back-off for up to ``patience`` seconds.
+    server restarting) it is retried with back-off for up to ``patience`` seconds. A full
+    disk is not waited for: its :class:`DiskFullError` is raised at once.
 
     Nothing of a failed try is kept (its transaction is rolled back), so ``work`` runs whole
     exactly once in the committed outcome.
@@ -154,8 +217,11 @@ def translate(exc: psycopg.Error) -> Exception:
     """The atqc error for a database error."""
     if exc.sqlstate == IMMUTABLE_SQLSTATE:
         return ImmutableError(exc.diag.message_primary or str(exc))
+    full = disk_full(exc)
+    if full is not None:
+        return full
     if isinstance(exc, psycopg.OperationalError):
-        return DatabaseUnavailable(str(exc).strip())
+        return DatabaseUnavailable(one_line(str(exc)))
     return DatabaseError(str(exc).strip())
 
 

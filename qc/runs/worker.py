@@ -148,7 +148,8 @@ class Worker:
             self.log(f"worker {self.name}: run {claim.run_id}: lease lost, results discarded")
         except Exception as exc:
             final = is_final(exc)
-            message = str(exc) if final else _describe(exc)
+            # atqc's own errors say what happened; others keep their traceback's last lines
+            message = str(exc) if final or isinstance(exc, AtqcError) else _describe(exc)
             delay = self.retry_seconds * 2 ** (claim.attempt - 1)
             status = self._finish(lambda c: queue.fail(c, claim, message, final, delay))
             again = f" (again in {delay:g} s at the earliest)" if status == "queued" else ""
