@@ -262,7 +262,11 @@ def _prepare_data_dir(cluster: Cluster) -> Cluster:
     if len(str(cluster.socket_dir / f".s.PGSQL.{PORT}")) > SOCKET_PATH_MAX:
         raise ClusterError(f"{cluster.data_dir} is too long a path for the cluster's socket: "
                            "set ATQC_HOME to a shorter one")
-    os.mkdir(cluster.data_dir, 0o700)
+    try:
+        os.mkdir(cluster.data_dir, 0o700)
+    except FileExistsError:
+        raise ClusterError(f"{cluster.data_dir} exists but holds no cluster: atqc makes its "
+                           "data directory itself (remove it, or set ATQC_HOME)") from None
     _chown_to(cluster, cluster.data_dir)
     return cluster
 
@@ -370,7 +374,7 @@ def init(cluster: Cluster | None = None) -> str:
     """Make the private cluster when it does not exist yet, and start it; returns its URL."""
     cluster = _current(cluster or locate())
     if not exists(cluster):
-        _initdb(cluster)
+        cluster = _initdb(cluster)
     return start(cluster)
 
 

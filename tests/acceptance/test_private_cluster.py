@@ -259,3 +259,13 @@ def test_verbs_neither_make_nor_start_a_cluster(tmp_path: Path) -> None:
     assert not home.exists()
     r = atqc("db", "start", env=env, check=False)
     assert r.returncode == 1 and "`atqc db init`" in r.stderr and not home.exists()
+
+
+def test_a_data_directory_atqc_did_not_make_is_not_used(shared_tmp: Path) -> None:
+    """A home the cluster's account can reach keeps its data in ``pgdata``: a folder of that
+    name that atqc did not make is not initialised."""
+    home = shared_tmp / "home"
+    (home / "pgdata").mkdir(parents=True, mode=0o700)
+    home.chmod(0o700)
+    with pytest.raises(ClusterError, match="exists but holds no cluster"):
+        cluster.init(cluster.locate(home))
