@@ -243,7 +243,8 @@ class RunGnssFinding(Base):
     __tablename__ = "run_gnss_finding"
     __table_args__ = (
         CheckConstraint("test IN ('snooping', 'neighbour')", name="test_known"),
-        CheckConstraint("kind IN ('gross', 'step', 'drift', 'shift')", name="kind_known"),
+        CheckConstraint("kind IN ('gross', 'step', 'drift', 'shift', 'latency', 'lever_arm', "
+                        "'alternating')", name="kind_known"),
     )
     run_id: Mapped[int] = _run_fk()
     id: Mapped[int] = mapped_column(Integer, primary_key=True)

@@ -49,7 +49,8 @@ AXES = "XYZ"
 @dataclass(frozen=True)
 class Finding:
     """One finding of the check: ``test`` "snooping" (deciding) or "neighbour" (reported),
-    ``kind`` gross / step / drift / shift, ``photo`` index (-1 for a shift or drift),
+    ``kind`` gross / step / drift / shift / latency / lever_arm / alternating, ``photo``
+    index (-1 for a shift, drift, latency or lever arm),
     ``component`` 0/1/2 of the test value, ``size`` (3,) [m; drift m/s], ``sigma`` (3,) or None,
     ``test_value`` (w, or max |t| of a shift/drift) and the ``action`` the run took."""
 
@@ -224,8 +225,33 @@ def _findings(block: Block, config: AdjustmentConfig, p: ProfileCheck) -> list[F
                            p.drift.sigma,
                            p.drift.statistic, "estimated" if model == "shift+drift"
                            else f"none: the profile's model is {model}"))
+    out += _motion_findings(p)
     out += [Finding(p.name, "neighbour", f.kind, f.photo, f.component, f.size, None, f.w,
                     "reported") for f in p.vector_findings]
+    return out
+
+
+def _motion_findings(p: ProfileCheck) -> list[Finding]:
+    """The accepted time offset (``size`` x: dt [s]) and lever arm (dl [m], camera frame),
+    and the steps that alternate with the flight direction (at the first of their photos)."""
+    out = []
+    accepted = {t.kind: t.accepted_w for t in p.motion_tests}
+    for kind, est in (("latency", p.latency), ("lever_arm", p.lever_arm)):
+        if est is None:
+            continue
+        size = np.full(3, np.nan)
+        size[:len(est.value)] = est.value
+        sigma = np.full(3, np.nan)
+        sigma[:len(est.sigma)] = est.sigma
+        w = accepted.get("latency" if kind == "latency" else "lever")
+        out.append(Finding(p.name, "snooping", kind, -1, _largest(est.t), size, sigma,
+                           float(w) if w is not None else est.statistic,
+                           "centres corrected before the adjustment"))
+    if p.alternating is not None:
+        first = int(p.alternating.photos[0]) if len(p.alternating.photos) else -1
+        ws = [abs(t.w) for t in p.alternating.tests if t.w is not None]
+        out.append(Finding(p.name, "snooping", "alternating", first, -1, np.full(3, np.nan),
+                           None, max(ws) if ws else np.nan, p.alternating.text))
     return out
 
 

@@ -100,6 +100,8 @@ def test_the_stage_corrects_the_gnss_centres_and_the_summary_says_why(latency_bl
     (model,) = gnss_check_summary(stage, latency_block)["models"]
     assert model["model"] == "latency" and model["corrected"]
     assert abs(model["latency_s"]["value"] - LATENCY) < 3.0 * model["latency_s"]["sigma"]
+    (found,) = [f for f in stage.findings if f.kind == "latency"]  # run_gnss_finding's row
+    assert found.photo == -1 and abs(found.size[0] - LATENCY) < 3.0 * found.sigma[0]
 
 
 def _spd(rng: np.random.Generator, n: int) -> np.ndarray:
