@@ -210,7 +210,19 @@ def _profile(block: Block, p: ProfileCheck) -> dict[str, Any]:
                                 "component": AXES[f.component], "w": f.w,
                                 "size": _xyz(f.size)} for f in p.vector_findings],
         "variance_factor": p.variance_factor,
+        "chosen": p.chosen, "reason": p.reason,
+        "latency_s": _motion(p.latency), "lever_arm_m": _motion(p.lever_arm),
+        "alternating_steps": None if p.alternating is None else p.alternating.text,
     }
+
+
+def _motion(t: ModelTest | None) -> dict[str, Any] | None:
+    """A time offset (one value, s) or lever arm (x, y, z in the camera frame, m)."""
+    if t is None:
+        return None
+    if len(t.value) == 1:
+        return {"value": float(t.value[0]), "sigma": float(t.sigma[0])}
+    return {"value": _xyz(t.value), "sigma": _xyz(t.sigma)}
 
 
 def check_summary(block: Block, result: GnssCheckResult) -> dict[str, Any]:
@@ -248,5 +260,11 @@ def _print(s: dict[str, Any]) -> None:
                                          for f in p["neighbour_findings"])}
             for p in s["profiles"]]
     print_table(rows, title="GNSS profiles")
+    for p in s["profiles"]:
+        out.print(f"profile {p['profile']}: model {p['chosen']}: {p['reason']}",
+                  highlight=False, soft_wrap=True)
+        if p["alternating_steps"]:
+            out.print(f"profile {p['profile']}: {p['alternating_steps']}", highlight=False,
+                      soft_wrap=True)
     for w in s["warnings"]:
         err.print(f"warning: {w}", highlight=False, soft_wrap=True)
