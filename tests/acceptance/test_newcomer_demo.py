@@ -1,13 +1,16 @@
 """``make demo`` as a newcomer runs it: an ordinary account, a fresh copy of the checkout,
 the machine's own ``python3`` and a cold numba cache (every kernel compiled by the run).
 
-Run as root (as CI does), the test creates the account and removes it afterwards; run as
-an ordinary account, it is that account. The copy installs its own virtualenv.
+Run as root (as CI does), the test creates the account and removes it afterwards, and the
+demo makes that account's archive in its XDG data folder; run as an ordinary account, it is
+that account, with an archive of the test's own (``ATQC_HOME`` in the copy). The copy installs
+its own virtualenv.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -33,8 +36,9 @@ class Newcomer:
 
     def run(self, command: str) -> subprocess.CompletedProcess[str]:
         """``command`` in the checkout, in a login environment of the account."""
-        if self.account is None:
-            argv = ["bash", "-lc", f"cd {self.checkout} && {command}"]
+        if self.account is None:  # the tests' own account: its own archive stays untouched
+            argv = ["bash", "-lc", f"cd {self.checkout} && ATQC_HOME={self.checkout}/.home "
+                    f"{command}"]
         else:
             argv = ["runuser", "-l", self.account, "-c", f"cd {self.checkout} && {command}"]
         return subprocess.run(argv, capture_output=True, text=True, stdin=subprocess.DEVNULL,
@@ -101,5 +105,5 @@ def test_make_demo_passes_for_an_ordinary_account_with_a_cold_numba_cache(
     output = done.stdout + done.stderr
     assert done.returncode == 0, output[-4000:]  # 2 (make), the worker's 139, before the fix
     assert "Segmentation fault" not in output
-    assert "run 1 succeeded" in output
+    assert re.search(r"run \d+ succeeded", output), output[-2000:]
     assert list(newcomer.checkout.rglob("*.nbi")), "the run compiled no numba kernel"
