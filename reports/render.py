@@ -4,7 +4,6 @@ Chromium's print-to-PDF: what a browser shows is what the PDF holds)."""
 
 from __future__ import annotations
 
-import hashlib
 import os
 import pwd
 import shutil
@@ -21,6 +20,7 @@ import jinja2
 from markupsafe import Markup
 
 from qc.errors import AtqcError
+from reports.archive import sha256_hex
 from reports.labels import Language
 
 
@@ -69,7 +69,7 @@ def render_html(template: str, lang: Language, **context: Any) -> str:
 
 def sha256(html: str) -> str:
     """The SHA-256 (hex) of a report's HTML as stored (UTF-8)."""
-    return hashlib.sha256(html.encode()).hexdigest()
+    return sha256_hex(html.encode())
 
 
 class PdfError(AtqcError):
